@@ -1,0 +1,16 @@
+"""The built-in adapters, as data: the registry imports a factory only when it is used."""
+
+from __future__ import annotations
+
+from adapters.registry import AdapterSpec
+
+BUILTIN: list[AdapterSpec] = [
+    AdapterSpec(
+        name="folder",
+        kind="folder",
+        task="scene-flow",
+        description="Existing predictions in KITTI submission format (disp_0/, disp_1/, flow/), e.g. published outputs.",
+        factory="adapters.folder:FolderAdapter",
+        options={"path": "required; the prediction folder"},
+    ),
+]

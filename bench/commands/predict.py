@@ -1,0 +1,56 @@
+"""``monosf predict``: run an adapter over a KITTI folder and write its predictions."""
+
+from __future__ import annotations
+
+import json
+
+NAME = "predict"
+HELP = "run an adapter on a KITTI 2015-style folder and write KITTI PNGs or npz predictions"
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--adapter", required=True, help="adapter name (see `monosf adapters`)")
+    parser.add_argument("--checkpoint", help="checkpoint file (.ckpt, official layout)")
+    parser.add_argument("--data", required=True, help="folder with image_2/<id>_10.png, <id>_11.png")
+    parser.add_argument("--out", required=True, help="output folder (written atomically)")
+    parser.add_argument("--format", choices=("kitti-png", "npz"), default="kitti-png")
+    parser.add_argument("--set", action="append", metavar="KEY=VALUE", help="adapter option (repeatable)")
+    parser.add_argument("--frames", help="frame numbers to run, e.g. 0-99,150 (default: all)")
+    parser.add_argument("--threads", type=int, default=None, help="compute threads (default: all cores)")
+    parser.add_argument("--backend", choices=("torch", "onnx"), help="model backend, if the adapter has one")
+    parser.add_argument("--precision", choices=("fp32", "bf16"), help="model precision, if the adapter has one")
+
+
+def run(args) -> int:
+    from adapters import registry
+    from adapters.kitti_frames import list_frames, load_pair
+    from adapters.prediction_files import write_prediction
+    from bench.atomic import atomic_output_dir
+    from bench.frames import parse_frame_spec
+    from bench.options import parse_set_options
+    from bench.progress import progress
+    from bench.provenance import environment
+    from bench.threads import pin_threads
+
+    threads = pin_threads(args.threads) if args.threads else None
+    options = parse_set_options(args.set)
+    for flag in ("backend", "precision"):
+        if getattr(args, flag) is not None:
+            options[flag] = getattr(args, flag)
+    adapter = registry.create(args.adapter, checkpoint=args.checkpoint, **options)
+    frames = parse_frame_spec(args.frames, list_frames(args.data))
+    with atomic_output_dir(args.out) as staging:
+        for frame_id in progress(frames, label=f"predict {args.adapter}"):
+            pair = load_pair(args.data, frame_id, right=adapter.needs_right_images)
+            write_prediction(staging, frame_id, adapter.predict(pair), args.format)
+        info = {
+            "adapter": adapter.describe(),
+            "format": args.format,
+            "data": str(args.data),
+            "frames": frames,
+            "threads": threads,
+            "environment": environment(("numpy", "torch", "onnxruntime", "opencv-python-headless")),
+        }
+        (staging / "prediction_info.json").write_text(json.dumps(info, indent=2) + "\n")
+    print(f"wrote {len(frames)} frame(s) to {args.out}")
+    return 0

@@ -1,0 +1,167 @@
+"""KITTI 2015 PNG formats: disparity, optical flow and object maps.
+
+Disparity: 16-bit gray, ``d = value / 256``, value 0 = invalid.
+Flow: 16-bit, stored R = u, G = v, B = valid; ``u = (R - 32768) / 64``; invalid pixels read as (0, 0).
+OpenCV hands channels over as B, G, R, so valid is channel 0 and u is channel 2.
+Object map: 8-bit gray, 0 = background, anything else = foreground.
+
+Readers check the format and raise :class:`~metrics.errors.InputError` with the file's name; the
+writers reproduce the devkit's writers (``max(d * 256, 1)`` for a valid disparity, flow clamped to
+[0, 65535]) and warn when values had to be clipped.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from metrics.errors import InputError
+
+PathLike = str | os.PathLike
+
+DISPARITY_SCALE = 256.0
+FLOW_SCALE = 64.0
+FLOW_OFFSET = 32768.0
+MAX_DISPARITY = 65535 / DISPARITY_SCALE  # 255.996 px
+MAX_FLOW = (65535 - FLOW_OFFSET) / FLOW_SCALE  # 511.98 px
+
+
+def _decode(path: PathLike) -> np.ndarray:
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: file not found")
+    data = np.fromfile(path, dtype=np.uint8)
+    if data.size == 0:
+        raise InputError(f"{path}: empty file")
+    image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED)
+    if image is None:
+        raise InputError(f"{path}: not a readable PNG (corrupt or truncated)")
+    return image
+
+
+def _describe(image: np.ndarray) -> str:
+    channels = 1 if image.ndim == 2 else image.shape[2]
+    bits = {np.dtype(np.uint8): "8-bit", np.dtype(np.uint16): "16-bit"}.get(image.dtype, str(image.dtype))
+    return f"{bits} {channels}-channel"
+
+
+def read_disparity_raw(path: PathLike) -> np.ndarray:
+    """The uint16 values of a KITTI disparity PNG (H x W); 0 marks an invalid pixel."""
+    image = _decode(path)
+    if image.dtype != np.uint16 or image.ndim != 2:
+        raise InputError(f"{path}: {_describe(image)} image, expected a 16-bit single-channel disparity map")
+    return image
+
+
+def read_flow_raw(path: PathLike) -> np.ndarray:
+    """The uint16 values of a KITTI flow PNG as OpenCV returns them (H x W x 3, channels B=valid, G=v, R=u)."""
+    image = _decode(path)
+    if image.dtype != np.uint16 or image.ndim != 3 or image.shape[2] != 3:
+        raise InputError(f"{path}: {_describe(image)} image, expected a 16-bit 3-channel flow map")
+    return image
+
+
+def read_obj_map(path: PathLike) -> np.ndarray:
+    """The object map (H x W uint8): 0 = background, > 0 = foreground."""
+    image = _decode(path)
+    if image.ndim != 2 or image.dtype not in (np.uint8, np.uint16):
+        raise InputError(f"{path}: {_describe(image)} image, expected a single-channel object map")
+    return image
+
+
+def disparity_from_raw(raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(disparity in px as float32, valid mask) from raw uint16 values."""
+    return raw.astype(np.float32) / np.float32(DISPARITY_SCALE), raw > 0
+
+
+def flow_from_raw(raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(flow H x W x 2 as float32 [u, v], valid mask) from raw BGR uint16 values; invalid pixels are (0, 0)."""
+    valid = raw[..., 0] > 0
+    flow = (raw[..., 2:0:-1].astype(np.float32) - np.float32(FLOW_OFFSET)) / np.float32(FLOW_SCALE)
+    flow[~valid] = 0.0
+    return flow, valid
+
+
+def read_disparity(path: PathLike) -> tuple[np.ndarray, np.ndarray]:
+    """Read a KITTI disparity PNG: (disparity in px, float32 H x W; valid mask)."""
+    return disparity_from_raw(read_disparity_raw(path))
+
+
+def read_flow(path: PathLike) -> tuple[np.ndarray, np.ndarray]:
+    """Read a KITTI flow PNG: (flow in px, float32 H x W x 2 holding [u, v]; valid mask)."""
+    return flow_from_raw(read_flow_raw(path))
+
+
+def _write(path: PathLike, image: np.ndarray) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ok, buffer = cv2.imencode(".png", image)
+    if not ok:
+        raise OSError(f"{path}: PNG encoding failed")
+    buffer.tofile(path)
+
+
+def encode_disparity(disparity: np.ndarray, valid: np.ndarray | None = None, name: str = "") -> np.ndarray:
+    """uint16 KITTI values for a disparity map: ``max(d * 256, 1)`` where valid, 0 elsewhere.
+
+    Valid defaults to finite and non-negative. Disparities >= 256 px do not fit and are clipped
+    to 65535 with a warning.
+    """
+    d = np.asarray(disparity, dtype=np.float64)
+    if d.ndim != 2:
+        raise InputError(f"{name or 'disparity'}: expected an H x W array, got shape {d.shape}")
+    if valid is None:
+        valid = np.isfinite(d) & (d >= 0)
+    scaled = np.maximum(np.where(valid, d, 0.0) * DISPARITY_SCALE, 1.0)
+    too_big = valid & (scaled > 65535)
+    if too_big.any():
+        warnings.warn(
+            f"{name or 'disparity'}: {int(too_big.sum())} pixels >= {MAX_DISPARITY:.3f} px clipped to the PNG maximum",
+            stacklevel=2,
+        )
+    return np.where(valid, np.minimum(scaled, 65535), 0).astype(np.uint16)
+
+
+def encode_flow(flow: np.ndarray, valid: np.ndarray | None = None, name: str = "") -> np.ndarray:
+    """uint16 BGR values for a flow map (H x W x 2 [u, v]): ``u * 64 + 32768`` clamped to [0, 65535], B = 1.
+
+    Valid defaults to both components finite. |flow| components >= 512 px are clipped with a warning.
+    """
+    f = np.asarray(flow, dtype=np.float64)
+    if f.ndim != 3 or f.shape[2] != 2:
+        raise InputError(f"{name or 'flow'}: expected an H x W x 2 array, got shape {f.shape}")
+    if valid is None:
+        valid = np.isfinite(f).all(axis=2)
+    scaled = np.where(valid[..., None], f, 0.0) * FLOW_SCALE + FLOW_OFFSET
+    clipped = valid & ((scaled < 0) | (scaled > 65535)).any(axis=2)
+    if clipped.any():
+        warnings.warn(
+            f"{name or 'flow'}: {int(clipped.sum())} pixels with |u| or |v| >= {MAX_FLOW:.2f} px clipped to the PNG range",
+            stacklevel=2,
+        )
+    out = np.zeros(f.shape[:2] + (3,), dtype=np.uint16)
+    # Truncation toward zero after clamping, as the devkit's (uint16_t) cast does.
+    out[..., 2] = np.clip(scaled[..., 0], 0, 65535).astype(np.uint16)
+    out[..., 1] = np.clip(scaled[..., 1], 0, 65535).astype(np.uint16)
+    out[..., 0] = 1
+    out[~valid] = 0
+    return out
+
+
+def write_disparity(path: PathLike, disparity: np.ndarray, valid: np.ndarray | None = None) -> None:
+    """Write a KITTI disparity PNG (see :func:`encode_disparity`)."""
+    _write(path, encode_disparity(disparity, valid, name=str(path)))
+
+
+def write_flow(path: PathLike, flow: np.ndarray, valid: np.ndarray | None = None) -> None:
+    """Write a KITTI flow PNG (see :func:`encode_flow`)."""
+    _write(path, encode_flow(flow, valid, name=str(path)))
+
+
+def write_obj_map(path: PathLike, obj_map: np.ndarray) -> None:
+    """Write an 8-bit object map."""
+    _write(path, np.asarray(obj_map).astype(np.uint8))

@@ -1,0 +1,1 @@
+"""Rendering of results: Markdown and LaTeX tables, plots."""

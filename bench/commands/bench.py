@@ -1,0 +1,140 @@
+"""``monosf bench``: runtime of adapters on pinned CPU threads, against the convolution floor."""
+
+from __future__ import annotations
+
+import json
+
+NAME = "bench"
+HELP = "time adapters' full test-time forward on N pinned threads (median, IQR, stages, peak RSS, conv floor)"
+SCHEMA = "monosf-bench/runtime/1"
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument(
+        "adapters", nargs="+", metavar="ADAPTER", help="adapter name(s) (see `monosf adapters`)"
+    )
+    parser.add_argument("--checkpoint", help="checkpoint file for the model adapters")
+    parser.add_argument("--threads", type=int, default=2, help="compute threads (default: 2)")
+    parser.add_argument("--backend", choices=("torch", "onnx"), help="model backend, if the adapter has one")
+    parser.add_argument(
+        "--precision", choices=("fp32", "bf16"), help="model precision, if the adapter has one"
+    )
+    parser.add_argument("--runs", type=int, default=10, help="timed runs (default: 10)")
+    parser.add_argument("--warmup", type=int, default=3, help="untimed warm-up runs (default: 3)")
+    parser.add_argument(
+        "--stage-runs", type=int, default=3, help="instrumented runs for per-stage times (default: 3)"
+    )
+    parser.add_argument("--set", action="append", metavar="KEY=VALUE", help="adapter option (repeatable)")
+    parser.add_argument(
+        "--data", help="KITTI-style folder to take the frame pair from (default: synthetic pair)"
+    )
+    parser.add_argument("--frame", help="frame id in --data (default: the first)")
+    parser.add_argument("--no-floor", action="store_true", help="skip the convolution floor measurement")
+    parser.add_argument("--json", dest="json_out", metavar="OUT.json", help="write the result here")
+
+
+def _check(args) -> None:
+    from metrics.errors import InputError
+
+    if args.threads < 1:
+        raise InputError(f"--threads {args.threads}: must be >= 1")
+    if args.runs < 10:
+        raise InputError(f"--runs {args.runs}: at least 10 timed runs are needed for a median and IQR")
+    if args.warmup < 1:
+        raise InputError(f"--warmup {args.warmup}: at least one warm-up run is needed")
+    if args.stage_runs < 1:
+        raise InputError(f"--stage-runs {args.stage_runs}: must be >= 1")
+
+
+def _summary_line(result: dict) -> str:
+    name = result["adapter"].get("adapter", "?")
+    line = f"{name:<20} {result['mode']:<8} median {result['forward_median_s']:.4f} s  IQR {result['forward_iqr_s']:.4f} s"
+    if result["forward_over_floor"] is not None:
+        line += f"  forward/floor {result['forward_over_floor']:.3f}"
+    line += f"  peak RSS {result['peak_rss_bytes'] / 2**20:.0f} MiB"
+    return line
+
+
+def run(args) -> int:
+    _check(args)
+    from bench.timing import pin_compute_threads
+
+    threads = pin_compute_threads(args.threads)
+
+    from adapters import registry
+    from adapters.kitti_frames import list_frames, load_pair
+    from bench.atomic import atomic_write_bytes
+    from bench.conv_floor import measure_conv_floor
+    from bench.forward_bench import benchmark_adapter, synthetic_pair
+    from bench.options import parse_set_options
+    from bench.timing import environment_fingerprint
+    from metrics.errors import InputError
+
+    options = parse_set_options(args.set)
+    for flag in ("backend", "precision"):
+        if getattr(args, flag) is not None:
+            options[flag] = getattr(args, flag)
+    adapters = [registry.create(name, checkpoint=args.checkpoint, **options) for name in args.adapters]
+    needs_right = any(adapter.needs_right_images for adapter in adapters)
+    if args.data:
+        frames = list_frames(args.data)
+        frame_id = args.frame or frames[0]
+        if frame_id not in frames:
+            raise InputError(f"{args.data}: no frame {frame_id!r} in image_2/")
+        pair = load_pair(args.data, frame_id, right=needs_right)
+    else:
+        if needs_right:
+            raise InputError("a stereo adapter needs --data with image_3/ (the synthetic pair is monocular)")
+        pair = synthetic_pair()
+
+    load_before = environment_fingerprint()["load_average_1m"]
+    floor = None
+    if not args.no_floor and any(hasattr(adapter, "benchmark_forward") for adapter in adapters):
+        floor = measure_conv_floor()
+        print(
+            f"conv floor: {floor.total_s:.4f} s for {floor.gflop:.1f} GFLOP ({floor.gflops_per_s:.0f} GFLOP/s)"
+        )
+    results = []
+    for adapter in adapters:
+        result = benchmark_adapter(
+            adapter,
+            pair,
+            runs=args.runs,
+            warmup=args.warmup,
+            stage_runs=args.stage_runs,
+            conv_floor_s=floor.total_s if floor else None,
+        )
+        results.append(result)
+        print(_summary_line(result))
+        if result["stages_s"]:
+            print("  stages: " + ", ".join(f"{k} {v:.4f} s" for k, v in result["stages_s"].items()))
+
+    environment = environment_fingerprint()
+    environment["load_average_1m_before"] = load_before
+    report = {
+        "schema": SCHEMA,
+        "kind": "runtime",
+        "protocol": {
+            "threads": args.threads,
+            "runs": args.runs,
+            "warmup": args.warmup,
+            "stage_runs": args.stage_runs,
+            "backend": args.backend,
+            "precision": args.precision,
+            "options": options,
+            "pair": {"frame_id": pair.frame_id, "data": args.data, "size": list(pair.size)},
+            "conv_floor": "each convolution alone, eager fp32 NCHW nn.Conv2d, median of 7 after 2 warm-ups, summed",
+        },
+        "conv_floor_s": floor.total_s if floor else None,
+        "conv_floor": floor.as_dict() if floor else None,
+        "results": results,
+        "threads": threads,
+        "provenance": environment,
+    }
+    if len(results) == 1:  # the headline figures of a single-adapter run, also at the top level
+        for key in ("forward_median_s", "forward_iqr_s", "forward_over_floor", "stages_s", "peak_rss_bytes"):
+            report[key] = results[0][key]
+    if args.json_out:
+        atomic_write_bytes(args.json_out, (json.dumps(report, indent=2) + "\n").encode())
+        print(f"wrote {args.json_out}")
+    return 0

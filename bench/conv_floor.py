@@ -1,0 +1,178 @@
+"""The convolution floor of Self-Mono-SF's test-time forward: a machine-independent yardstick.
+
+Every convolution the full test-time forward executes (both passes, i.e. the normal and the mirrored
+input, each with the pyramid on both frames and both directions of every decoder, upconv and the
+context network) is enumerated from the architecture (ARCHITECTURE.md sections 2, 3 and 6), then each
+distinct shape is timed alone as a plain eager fp32 NCHW ``nn.Conv2d`` and the medians are summed,
+weighted by how often the forward executes that shape. ``forward_time / floor`` then says how close a
+model implementation gets to "just the convolutions", independently of how fast the machine is.
+
+FLOPs are counted as 2 x multiply-accumulates, without bias: ``2 * C_in * C_out * k^2 * H_out * W_out``
+per execution. At 256 x 832 the forward holds 152.408 GFLOP.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+from bench.timing import time_function
+
+PYRAMID_CHANNELS = (3, 32, 64, 96, 128, 192, 256)
+DECODER_CHANNELS = (128, 128, 96, 64, 32)
+CONTEXT_LAYERS = ((128, 1), (128, 2), (128, 4), (96, 8), (64, 16), (32, 1))  # (out channels, dilation)
+CORRELATION_CHANNELS = 81  # (2 * max_displacement 4 + 1)^2
+DECODED_LEVELS = 5  # pyramid levels 1/64 .. 1/4; the 1/2 level is never decoded
+PASSES = 2  # the input and its mirror image (flip post-processing)
+FRAMES = 2
+DIRECTIONS = 2
+
+
+def _half(n: int) -> int:
+    """Output size of a stride-2, padding-1, 3x3 convolution: ceil(n / 2)."""
+    return (n + 1) // 2
+
+
+@dataclass(frozen=True)
+class ConvShape:
+    """One convolution of the forward: 3x3 kernel, padding = dilation ("same" at stride 1)."""
+
+    name: str
+    in_channels: int
+    out_channels: int
+    in_height: int
+    in_width: int
+    stride: int = 1
+    dilation: int = 1
+    kernel: int = 3
+    count: int = 1  # executions per full test-time forward
+
+    @property
+    def padding(self) -> int:
+        return self.dilation * (self.kernel - 1) // 2
+
+    @property
+    def out_height(self) -> int:
+        return (self.in_height + 2 * self.padding - self.dilation * (self.kernel - 1) - 1) // self.stride + 1
+
+    @property
+    def out_width(self) -> int:
+        return (self.in_width + 2 * self.padding - self.dilation * (self.kernel - 1) - 1) // self.stride + 1
+
+    @property
+    def macs(self) -> int:
+        """Multiply-accumulates of one execution: C_in * C_out * k^2 * H_out * W_out."""
+        return self.in_channels * self.out_channels * self.kernel**2 * self.out_height * self.out_width
+
+    @property
+    def flops(self) -> int:
+        """FLOPs of all executions in the forward: 2 * macs * count."""
+        return 2 * self.macs * self.count
+
+    def as_dict(self) -> dict:
+        data = asdict(self)
+        data.update(out_height=self.out_height, out_width=self.out_width, gflop=self.flops / 1e9)
+        return data
+
+
+def selfmonosf_convolutions(height: int = 256, width: int = 832) -> list[ConvShape]:
+    """Every convolution of the full test-time forward of Self-Mono-SF at ``height`` x ``width``.
+
+    Counts per forward: pyramid convs run PASSES x FRAMES = 4 times; decoder, head, upconv and
+    context convs run PASSES x DIRECTIONS = 4 times (each direction with the shared weights).
+    """
+    if height < 64 or width < 64:
+        raise ValueError(f"input {height}x{width} is too small for a 6-stage pyramid")
+    shapes: list[ConvShape] = []
+    h, w = height, width
+    level_sizes = []
+    for stage in range(len(PYRAMID_CHANNELS) - 1):
+        c_in, c_out = PYRAMID_CHANNELS[stage], PYRAMID_CHANNELS[stage + 1]
+        per_forward = PASSES * FRAMES
+        shapes.append(ConvShape(f"pyramid{stage}.0", c_in, c_out, h, w, stride=2, count=per_forward))
+        h, w = _half(h), _half(w)
+        shapes.append(ConvShape(f"pyramid{stage}.1", c_out, c_out, h, w, count=per_forward))
+        level_sizes.append((c_out, h, w))
+    per_forward = PASSES * DIRECTIONS
+    decoded = list(reversed(level_sizes))[:DECODED_LEVELS]  # coarsest first
+    for level, (channels, h, w) in enumerate(decoded):
+        if level > 0:  # nearest x2 of the previous 32-ch feature, then conv
+            shapes.append(ConvShape(f"upconv{level - 1}", 32, 32, h, w, count=per_forward))
+        c_in = CORRELATION_CHANNELS + channels + (32 + 3 + 1 if level > 0 else 0)
+        for index, c_out in enumerate(DECODER_CHANNELS):
+            shapes.append(ConvShape(f"decoder{level}.{index}", c_in, c_out, h, w, count=per_forward))
+            c_in = c_out
+        shapes.append(ConvShape(f"decoder{level}.sf", 32, 3, h, w, count=per_forward))
+        shapes.append(ConvShape(f"decoder{level}.disp", 32, 1, h, w, count=per_forward))
+    _, h, w = decoded[-1]
+    c_in = 32 + 3 + 1
+    for index, (c_out, dilation) in enumerate(CONTEXT_LAYERS):
+        shapes.append(ConvShape(f"context.{index}", c_in, c_out, h, w, dilation=dilation, count=per_forward))
+        c_in = c_out
+    shapes.append(ConvShape("context.sf", 32, 3, h, w, count=per_forward))
+    shapes.append(ConvShape("context.disp", 32, 1, h, w, count=per_forward))
+    return shapes
+
+
+def total_gflop(shapes: list[ConvShape]) -> float:
+    """Sum of ``flops`` over ``shapes``, in GFLOP (1e9)."""
+    return sum(shape.flops for shape in shapes) / 1e9
+
+
+def time_convolution(shape: ConvShape, runs: int = 7, warmup: int = 2, seed: int = 0) -> float:
+    """Median seconds of one execution of ``shape`` as a plain eager fp32 NCHW ``nn.Conv2d`` (batch 1).
+
+    Uses the thread count already set on torch (see :func:`bench.timing.pin_compute_threads`).
+    """
+    import torch
+
+    generator = torch.Generator().manual_seed(seed)
+    conv = torch.nn.Conv2d(
+        shape.in_channels,
+        shape.out_channels,
+        shape.kernel,
+        stride=shape.stride,
+        padding=shape.padding,
+        dilation=shape.dilation,
+    ).eval()
+    x = torch.randn(1, shape.in_channels, shape.in_height, shape.in_width, generator=generator)
+    with torch.no_grad():
+        return time_function(lambda: conv(x), runs=runs, warmup=warmup).median_s
+
+
+@dataclass(frozen=True)
+class ConvFloor:
+    """The summed convolution time of a forward, and each shape's share."""
+
+    total_s: float
+    gflop: float
+    runs: int
+    warmup: int
+    per_conv: tuple[dict, ...]
+
+    @property
+    def gflops_per_s(self) -> float:
+        return self.gflop / self.total_s
+
+    def as_dict(self) -> dict:
+        return {
+            "conv_floor_s": self.total_s,
+            "gflop": self.gflop,
+            "gflop_per_s": self.gflops_per_s,
+            "runs": self.runs,
+            "warmup": self.warmup,
+            "convolutions": list(self.per_conv),
+        }
+
+
+def measure_conv_floor(shapes: list[ConvShape] | None = None, runs: int = 7, warmup: int = 2) -> ConvFloor:
+    """Time every shape alone (median of ``runs`` after ``warmup``) and sum median x count."""
+    shapes = selfmonosf_convolutions() if shapes is None else shapes
+    rows = []
+    total = 0.0
+    for shape in shapes:
+        median = time_convolution(shape, runs=runs, warmup=warmup)
+        total += median * shape.count
+        row = shape.as_dict()
+        row.update(median_s=median, total_s=median * shape.count, gflop_per_s=shape.macs * 2 / median / 1e9)
+        rows.append(row)
+    return ConvFloor(total_s=total, gflop=total_gflop(shapes), runs=runs, warmup=warmup, per_conv=tuple(rows))

@@ -1,0 +1,85 @@
+"""Timing one adapter: its full test-time forward (or, lacking a torch model, its ``predict``).
+
+An adapter opts into forward timing by offering two methods (duck-typed, nothing to inherit):
+
+* ``benchmark_forward(pair) -> Callable[[], object]``: a zero-argument function that runs the full
+  test-time forward on the pair's network input, already prepared (for Self-Mono-SF: both passes and the
+  flip post-processing at 256 x 832), so the timing excludes image decoding and resizing;
+* ``benchmark_stages() -> dict[str, list[torch.nn.Module]]`` (optional): the modules of each stage,
+  timed in a separate instrumented run by :mod:`bench.stage_timing`.
+
+Other adapters (e.g. the OpenCV baselines) are timed through ``adapter.predict(pair)``, which includes
+their own pre- and post-processing; their ``forward_over_floor`` is ``None``.
+"""
+
+from __future__ import annotations
+
+from adapters.base import Adapter, FramePair
+from bench.stage_timing import time_stages
+from bench.timing import measure_peak_rss, time_function
+
+# KITTI 2015 size and the left-camera K of the 2011_09_26 drive (P_rect_02), for the synthetic pair.
+KITTI_SIZE = (375, 1242)
+KITTI_K = ((721.5377, 0.0, 609.5593), (0.0, 721.5377, 172.854), (0.0, 0.0, 1.0))
+
+
+def synthetic_pair(size: tuple[int, int] = KITTI_SIZE, seed: int = 0) -> FramePair:
+    """A deterministic frame pair for timing: smooth random texture, t+1 shifted 3 px right.
+
+    Runtime does not depend on image content here (no data-dependent control flow), so any
+    KITTI-sized pair serves; smooth texture keeps the warps in realistic ranges.
+    """
+    import cv2
+    import numpy as np
+
+    height, width = size
+    rng = np.random.default_rng(seed)
+    coarse = rng.integers(0, 256, size=(height // 8 + 1, width // 8 + 1, 3), dtype=np.uint8)
+    image = cv2.resize(coarse, (width + 3, height), interpolation=cv2.INTER_CUBIC)
+    return FramePair(
+        frame_id="synthetic",
+        image_t=np.ascontiguousarray(image[:, 3:]),
+        image_t1=np.ascontiguousarray(image[:, :-3]),
+        intrinsics=np.array(KITTI_K, dtype=np.float64),
+    )
+
+
+def benchmark_adapter(
+    adapter: Adapter,
+    pair: FramePair,
+    runs: int = 10,
+    warmup: int = 3,
+    stage_runs: int = 3,
+    conv_floor_s: float | None = None,
+) -> dict:
+    """Time ``adapter`` on ``pair``: median / IQR of ``runs`` after ``warmup``, stages, peak RSS, ratio to floor."""
+    if hasattr(adapter, "benchmark_forward"):
+        forward = adapter.benchmark_forward(pair)
+        mode = "forward"
+    else:
+        forward = lambda: adapter.predict(pair)  # noqa: E731
+        mode = "predict"
+    stats = time_function(forward, runs=runs, warmup=warmup)
+    memory = measure_peak_rss(forward)
+    stages = None
+    if mode == "forward" and hasattr(adapter, "benchmark_stages"):
+        stages = time_stages(forward, adapter.benchmark_stages(), runs=stage_runs, warmup=0)
+    ratio = stats.median_s / conv_floor_s if (mode == "forward" and conv_floor_s) else None
+    return {
+        "adapter": adapter.describe(),
+        "mode": mode,
+        "forward_median_s": stats.median_s,
+        "forward_iqr_s": stats.iqr_s,
+        "forward_q1_s": stats.q1_s,
+        "forward_q3_s": stats.q3_s,
+        "forward_min_s": stats.min_s,
+        "runs": stats.runs,
+        "warmup": stats.warmup,
+        "samples_s": list(stats.samples_s),
+        "stages_s": stages,
+        "stage_runs": stage_runs if stages is not None else 0,
+        "conv_floor_s": conv_floor_s if mode == "forward" else None,
+        "forward_over_floor": ratio,
+        "peak_rss_bytes": memory["peak_rss_bytes"],
+        "peak_rss_method": memory["method"],
+    }

@@ -1,0 +1,54 @@
+"""``monosf bench`` end to end on a real adapter (no timing assertions).
+
+The command pins threads and CPU affinity for its whole process, so it runs in a subprocess here.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+
+def monosf(*argv: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "bench.cli", *argv], capture_output=True, text=True, timeout=300
+    )
+
+
+def test_bench_times_predict_of_an_adapter_without_torch_model(shared, tmp_path):
+    data = shared("kitti", "scene_flow_2015", "training")
+    predictions = shared("kitti", "predictions", "unknown_dense_stereo")
+    out = tmp_path / "runtime.json"
+    argv = ["bench", "folder", "--set", f"path={predictions}", "--data", str(data), "--frame", "000003"]
+    done = monosf(*argv, "--threads", "1", "--runs", "10", "--warmup", "1", "--json", str(out))
+    assert done.returncode == 0, done.stderr
+    report = json.loads(out.read_text())
+    assert report["schema"] == "monosf-bench/runtime/1"
+    assert report["protocol"]["pair"] == {"frame_id": "000003", "data": str(data), "size": [375, 1242]}
+    assert report["conv_floor_s"] is None  # no adapter with a torch forward: no floor
+    (result,) = report["results"]
+    assert result["mode"] == "predict"
+    assert result["runs"] == 10 and len(result["samples_s"]) == 10
+    assert result["forward_q1_s"] <= result["forward_median_s"] <= result["forward_q3_s"]
+    assert result["forward_iqr_s"] == result["forward_q3_s"] - result["forward_q1_s"]
+    assert result["forward_over_floor"] is None
+    assert result["peak_rss_bytes"] > 0
+    assert report["forward_median_s"] == result["forward_median_s"]
+    assert report["threads"]["torch_num_threads"] == 1
+    assert "cpu_flags" in report["provenance"] and "torch" in report["provenance"]
+
+
+def test_bench_refuses_fewer_than_ten_runs():
+    done = monosf("bench", "folder", "--runs", "5")
+    assert done.returncode == 2
+    assert "--runs 5" in done.stderr
+
+
+def test_bench_rejects_unknown_frame(shared):
+    data = shared("kitti", "scene_flow_2015", "training")
+    predictions = shared("kitti", "predictions", "unknown_dense_stereo")
+    argv = ["bench", "folder", "--set", f"path={predictions}", "--data", str(data), "--frame", "999999"]
+    done = monosf(*argv)
+    assert done.returncode == 2
+    assert "999999" in done.stderr

@@ -1,0 +1,67 @@
+"""The convolution inventory of the test-time forward (arithmetic, no timing assertions)."""
+
+from __future__ import annotations
+
+from collections import Counter
+
+from bench.conv_floor import ConvShape, measure_conv_floor, selfmonosf_convolutions, total_gflop
+
+
+def test_forward_holds_152_4_gflop_in_59_convolutions_run_236_times():
+    shapes = selfmonosf_convolutions(256, 832)
+    assert len(shapes) == 59
+    assert sum(shape.count for shape in shapes) == 236
+    # 2 * MACs summed by hand per block (x4 executions each), see ARCHITECTURE.md sections 2-6.
+    assert sum(shape.flops for shape in shapes) == 152_408_236_032
+    assert round(total_gflop(shapes), 1) == 152.4
+
+
+def test_first_pyramid_conv_by_hand():
+    first = selfmonosf_convolutions()[0]
+    assert (first.in_channels, first.out_channels, first.stride) == (3, 32, 2)
+    assert (first.out_height, first.out_width) == (128, 416)
+    # 2 * 3 * 32 * 9 * 128 * 416 * 4 executions (2 passes x 2 frames)
+    assert first.flops == 2 * 3 * 32 * 9 * 128 * 416 * 4 == 368_050_176
+
+
+def test_stride2_output_is_ceil_half_and_dilated_convs_keep_size():
+    odd = ConvShape("odd", 8, 8, 13, 7, stride=2)
+    assert (odd.out_height, odd.out_width) == (7, 4)
+    dilated = ConvShape("d16", 96, 64, 64, 208, dilation=16)
+    assert dilated.padding == 16
+    assert (dilated.out_height, dilated.out_width) == (64, 208)
+
+
+def test_decoder_input_widths_match_the_architecture():
+    by_name = {shape.name: shape for shape in selfmonosf_convolutions()}
+    widths = [by_name[f"decoder{level}.0"].in_channels for level in range(5)]
+    assert widths == [337, 309, 245, 213, 181]
+    sizes = [
+        (by_name[f"decoder{level}.0"].in_height, by_name[f"decoder{level}.0"].in_width) for level in range(5)
+    ]
+    assert sizes == [(4, 13), (8, 26), (16, 52), (32, 104), (64, 208)]
+
+
+def test_inventory_matches_the_official_state_dict(shared):
+    """Every conv weight (out x in x 3 x 3) of the official model appears exactly once in the inventory."""
+    keys = shared("reference", "selfmonosf", "state_dict_keys.txt").read_text().splitlines()
+    official = Counter()
+    for line in keys:
+        if line.startswith("#") or not line.strip():
+            continue
+        key, shape, _ = line.split("\t")
+        if key.endswith(".weight"):
+            out_c, in_c, kh, kw = (int(v) for v in shape.split("x"))
+            assert (kh, kw) == (3, 3)
+            official[(out_c, in_c)] += 1
+    ours = Counter((shape.out_channels, shape.in_channels) for shape in selfmonosf_convolutions())
+    assert ours == official
+
+
+def test_measured_floor_is_the_count_weighted_sum_of_medians():
+    shapes = [ConvShape("a", 4, 8, 16, 16, count=3), ConvShape("b", 8, 2, 16, 16, stride=2, count=2)]
+    floor = measure_conv_floor(shapes, runs=3, warmup=1)
+    assert floor.gflop == total_gflop(shapes)
+    assert [row["name"] for row in floor.per_conv] == ["a", "b"]
+    assert floor.total_s == sum(row["median_s"] * row["count"] for row in floor.per_conv)
+    assert all(row["median_s"] > 0 for row in floor.per_conv)

@@ -118,11 +118,8 @@ def total_gflop(shapes: list[ConvShape]) -> float:
     return sum(shape.flops for shape in shapes) / 1e9
 
 
-def time_convolution(shape: ConvShape, runs: int = 7, warmup: int = 2, seed: int = 0) -> float:
-    """Median seconds of one execution of ``shape`` as a plain eager fp32 NCHW ``nn.Conv2d`` (batch 1).
-
-    Uses the thread count already set on torch (see :func:`bench.timing.pin_compute_threads`).
-    """
+def build_convolution(shape: ConvShape, seed: int = 0):
+    """(eval-mode ``nn.Conv2d``, random fp32 NCHW input of batch 1) for ``shape``."""
     import torch
 
     generator = torch.Generator().manual_seed(seed)
@@ -135,6 +132,17 @@ def time_convolution(shape: ConvShape, runs: int = 7, warmup: int = 2, seed: int
         dilation=shape.dilation,
     ).eval()
     x = torch.randn(1, shape.in_channels, shape.in_height, shape.in_width, generator=generator)
+    return conv, x
+
+
+def time_convolution(shape: ConvShape, runs: int = 7, warmup: int = 2, seed: int = 0) -> float:
+    """Median seconds of one execution of ``shape`` as a plain eager fp32 NCHW ``nn.Conv2d`` (batch 1).
+
+    Uses the thread count already set on torch (see :func:`bench.timing.pin_compute_threads`).
+    """
+    import torch
+
+    conv, x = build_convolution(shape, seed)
     with torch.no_grad():
         return time_function(lambda: conv(x), runs=runs, warmup=warmup).median_s
 

@@ -52,7 +52,10 @@ def benchmark_adapter(
     stage_runs: int = 3,
     conv_floor_s: float | None = None,
 ) -> dict:
-    """Time ``adapter`` on ``pair``: median / IQR of ``runs`` after ``warmup``, stages, peak RSS, ratio to floor."""
+    """Time ``adapter`` on ``pair``: median / IQR of ``runs`` after ``warmup``, stages, peak RSS.
+
+    ``forward_over_floor`` = forward median / ``conv_floor_s`` when both exist (forward mode only).
+    """
     if hasattr(adapter, "benchmark_forward"):
         forward = adapter.benchmark_forward(pair)
         mode = "forward"

@@ -88,23 +88,25 @@ def run(args) -> int:
         pair = synthetic_pair()
 
     load_before = environment_fingerprint()["load_average_1m"]
-    floor = None
-    if not args.no_floor and any(hasattr(adapter, "benchmark_forward") for adapter in adapters):
-        floor = measure_conv_floor()
+    wants_floor = not args.no_floor and any(hasattr(adapter, "benchmark_forward") for adapter in adapters)
+    # The floor is measured before and after the adapters and the mean is used, so that a change of machine
+    # load during the run (other processes on a shared host) biases forward/floor less; both are kept.
+    floor_before = measure_conv_floor() if wants_floor else None
+    results = [
+        benchmark_adapter(adapter, pair, runs=args.runs, warmup=args.warmup, stage_runs=args.stage_runs)
+        for adapter in adapters
+    ]
+    floor_after = measure_conv_floor() if wants_floor else None
+    floor_s = 0.5 * (floor_before.total_s + floor_after.total_s) if wants_floor else None
+    if wants_floor:
         print(
-            f"conv floor: {floor.total_s:.4f} s for {floor.gflop:.1f} GFLOP ({floor.gflops_per_s:.0f} GFLOP/s)"
+            f"conv floor: {floor_s:.4f} s for {floor_before.gflop:.1f} GFLOP "
+            f"(before {floor_before.total_s:.4f} s, after {floor_after.total_s:.4f} s)"
         )
-    results = []
-    for adapter in adapters:
-        result = benchmark_adapter(
-            adapter,
-            pair,
-            runs=args.runs,
-            warmup=args.warmup,
-            stage_runs=args.stage_runs,
-            conv_floor_s=floor.total_s if floor else None,
-        )
-        results.append(result)
+    for result in results:
+        if result["mode"] == "forward" and floor_s:
+            result["conv_floor_s"] = floor_s
+            result["forward_over_floor"] = result["forward_median_s"] / floor_s
         print(_summary_line(result))
         if result["stages_s"]:
             print("  stages: " + ", ".join(f"{k} {v:.4f} s" for k, v in result["stages_s"].items()))
@@ -123,10 +125,13 @@ def run(args) -> int:
             "precision": args.precision,
             "options": options,
             "pair": {"frame_id": pair.frame_id, "data": args.data, "size": list(pair.size)},
-            "conv_floor": "each convolution alone, eager fp32 NCHW nn.Conv2d, median of 7 after 2 warm-ups, summed",
+            "conv_floor": "each convolution alone as an eager fp32 NCHW nn.Conv2d, median of 7 after 2 "
+            "warm-ups, times its executions, summed; measured before and after the adapters, mean used",
         },
-        "conv_floor_s": floor.total_s if floor else None,
-        "conv_floor": floor.as_dict() if floor else None,
+        "conv_floor_s": floor_s,
+        "conv_floor_before_s": floor_before.total_s if floor_before else None,
+        "conv_floor_after_s": floor_after.total_s if floor_after else None,
+        "conv_floor": floor_before.as_dict() if floor_before else None,
         "results": results,
         "threads": threads,
         "provenance": environment,

@@ -1,0 +1,38 @@
+"""Flip post-processing of the official test-time forward (ARCHITECTURE.md section 6, steps 4-5).
+
+The second network pass sees both frames mirrored; its outputs are mirrored back ("un-flipped", and for
+scene flow the X component negated) and blended with the normal pass: with x = linspace(0, 1, w),
+
+    left  = 1 - clamp(20 (x - 0.05), 0, 1)          (1 on the leftmost 5 %, 0 from 10 %)
+    right = left mirrored along the width
+    out   = right * normal + left * unflipped + (1 - left - right) * (normal + unflipped) / 2
+"""
+
+from __future__ import annotations
+
+import torch
+
+
+def unflip_disparity(disp: torch.Tensor) -> torch.Tensor:
+    """Mirror a B x 1 x H x W disparity along the width."""
+    return torch.flip(disp, dims=[3])
+
+
+def unflip_scene_flow(flow: torch.Tensor) -> torch.Tensor:
+    """Mirror a B x 3 x H x W scene flow along the width and negate its X component."""
+    mirrored = torch.flip(flow, dims=[3])
+    return torch.cat([-mirrored[:, 0:1], mirrored[:, 1:]], dim=1)
+
+
+def border_blend_weights(width: int, like: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(left, right) weights of shape 1 x 1 x 1 x width, see the module docstring."""
+    x = torch.linspace(0.0, 1.0, width, dtype=like.dtype, device=like.device).view(1, 1, 1, width)
+    left = 1.0 - torch.clamp(20 * (x - 0.05), 0, 1)
+    return left, torch.flip(left, dims=[3])
+
+
+def border_blend(normal: torch.Tensor, unflipped: torch.Tensor) -> torch.Tensor:
+    """Blend the normal-pass and the un-flipped second-pass estimate (B x C x H x W each)."""
+    left, right = border_blend_weights(normal.shape[3], normal)
+    mean = 0.5 * (normal + unflipped)
+    return right * normal + left * unflipped + (1.0 - left - right) * mean

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from adapters.registry import AdapterSpec
+from adapters.selfmonosf.specs import SPECS as _SELFMONOSF
 
 BUILTIN: list[AdapterSpec] = [
     AdapterSpec(
@@ -14,3 +15,5 @@ BUILTIN: list[AdapterSpec] = [
         options={"path": "required; the prediction folder"},
     ),
 ]
+
+BUILTIN += _SELFMONOSF

@@ -19,16 +19,21 @@ MAX_DISPLACEMENT = 4
 def correlation(f1: torch.Tensor, f2: torch.Tensor, max_displacement: int = MAX_DISPLACEMENT) -> torch.Tensor:
     """B x (2r+1)^2 x H x W cost volume of two B x C x H x W feature maps (r = ``max_displacement``).
 
-    One product-and-channel-mean per displacement over a zero-padded f2: plain ops, so ONNX exports it.
+    For each vertical offset dy, the rows y + dy of the zero-padded f2 are viewed as the 2r+1 horizontal
+    shifts at once (``unfold``), multiplied with f1 and summed over channels: 2r+1 plain tensor ops per dy,
+    which ONNX exports.
     """
     if f1.shape != f2.shape or f1.dim() != 4:
-        raise ValueError(f"correlation expects two equal B x C x H x W maps, got {tuple(f1.shape)} and {tuple(f2.shape)}")
+        raise ValueError(
+            f"correlation expects two equal B x C x H x W maps, got {tuple(f1.shape)} and {tuple(f2.shape)}"
+        )
     r = max_displacement
     _, channels, h, w = f1.shape
     padded = F.pad(f2, (r, r, r, r))
-    costs = [
-        (f1 * padded[:, :, dy : dy + h, dx : dx + w]).sum(dim=1, keepdim=True)
-        for dy in range(2 * r + 1)
-        for dx in range(2 * r + 1)
-    ]
-    return torch.cat(costs, dim=1) / channels
+    rows = []
+    for dy in range(2 * r + 1):
+        shifts = padded[:, :, dy : dy + h].unfold(
+            3, w, 1
+        )  # B x C x H x (2r+1) x W; [..., dx, x] = f2 at x + dx - r
+        rows.append((f1.unsqueeze(3) * shifts).sum(dim=1).permute(0, 2, 1, 3))  # B x (2r+1) x H x W
+    return torch.cat(rows, dim=1) / channels

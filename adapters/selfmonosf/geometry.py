@@ -45,7 +45,9 @@ def inverse_3x3(k: torch.Tensor) -> torch.Tensor:
     return adjugate / det.view(-1, 1, 1)
 
 
-def scale_intrinsics(k: torch.Tensor, scale_y: float | torch.Tensor, scale_x: float | torch.Tensor) -> torch.Tensor:
+def scale_intrinsics(
+    k: torch.Tensor, scale_y: float | torch.Tensor, scale_x: float | torch.Tensor
+) -> torch.Tensor:
     """K for an image resized by (scale_y, scale_x): fx, cx times scale_x; fy, cy times scale_y.
 
     The skew and the third row are rebuilt as 0 and [0, 0, 1], as the official per-level scaling does.
@@ -86,8 +88,16 @@ def depth_to_disparity(depth: torch.Tensor, fx: torch.Tensor) -> torch.Tensor:
 
 def pixel_grid(batch: int, height: int, width: int, like: torch.Tensor) -> torch.Tensor:
     """Homogeneous pixel coordinates B x 3 x H x W: channel 0 = u (0..W-1), 1 = v (0..H-1), 2 = 1."""
-    u = torch.arange(width, dtype=like.dtype, device=like.device).view(1, 1, 1, width).expand(batch, 1, height, width)
-    v = torch.arange(height, dtype=like.dtype, device=like.device).view(1, 1, height, 1).expand(batch, 1, height, width)
+    u = (
+        torch.arange(width, dtype=like.dtype, device=like.device)
+        .view(1, 1, 1, width)
+        .expand(batch, 1, height, width)
+    )
+    v = (
+        torch.arange(height, dtype=like.dtype, device=like.device)
+        .view(1, 1, height, 1)
+        .expand(batch, 1, height, width)
+    )
     return torch.cat([u, v, torch.ones_like(u)], dim=1)
 
 
@@ -111,7 +121,9 @@ def project(k: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
     return pixels.reshape(b, 2, h, w)
 
 
-def scene_flow_to_optical_flow(k: torch.Tensor, scene_flow: torch.Tensor, disp_px: torch.Tensor) -> torch.Tensor:
+def scene_flow_to_optical_flow(
+    k: torch.Tensor, scene_flow: torch.Tensor, disp_px: torch.Tensor
+) -> torch.Tensor:
     """Optical flow (px) induced by scene flow: project(K, backproject(K, depth) + sf) - pixel grid.
 
     ``disp_px`` (B x 1 x H x W) gives depth = clamp(fx * 0.54 / (d + 1e-8), 1e-3, 80); ``scene_flow`` is

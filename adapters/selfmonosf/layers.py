@@ -26,7 +26,9 @@ def conv(in_ch: int, out_ch: int, stride: int = 1, dilation: int = 1, relu: bool
 
     Wrapped in a Sequential (conv at index 0) like the official ``conv`` helper, which fixes the key names.
     """
-    layers: list[nn.Module] = [nn.Conv2d(in_ch, out_ch, 3, stride=stride, padding=dilation, dilation=dilation)]
+    layers: list[nn.Module] = [
+        nn.Conv2d(in_ch, out_ch, 3, stride=stride, padding=dilation, dilation=dilation)
+    ]
     if relu:
         layers.append(nn.LeakyReLU(LRELU_SLOPE))
     return nn.Sequential(*layers)

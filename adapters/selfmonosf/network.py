@@ -101,8 +101,12 @@ class MonoSceneFlow(nn.Module):
                 x2_warp = self.warping_layer_sf(x2, flow_f, disp_l1, k_t, input_size)
                 x1_warp = self.warping_layer_sf(x1, flow_b, disp_l2, k_t1, input_size)
                 decoder = self.flow_estimators[level]
-                x1_out, res_f, disp_l1 = decoder(torch.cat([self._cost(x1, x2_warp), x1, x1_out, flow_f, disp_l1], 1))
-                x2_out, res_b, disp_l2 = decoder(torch.cat([self._cost(x2, x1_warp), x2, x2_out, flow_b, disp_l2], 1))
+                x1_out, res_f, disp_l1 = decoder(
+                    torch.cat([self._cost(x1, x2_warp), x1, x1_out, flow_f, disp_l1], 1)
+                )
+                x2_out, res_b, disp_l2 = decoder(
+                    torch.cat([self._cost(x2, x1_warp), x2, x2_out, flow_b, disp_l2], 1)
+                )
                 flow_f, flow_b = flow_f + res_f, flow_b + res_b
             if level < NUM_LEVELS - 1:
                 disp_l1 = torch.sigmoid(disp_l1) * DISP_SCALE
@@ -129,14 +133,33 @@ class MonoSceneFlow(nn.Module):
         k_t_flip: torch.Tensor,
         k_t1_flip: torch.Tensor,
     ) -> dict[str, list[torch.Tensor]]:
-        """The official test-time forward: a normal pass, a pass on both frames mirrored (with the flipped K),
-        and the border blend of the two. Returns the normal-pass lists and the ``<name>_pp`` lists."""
-        normal = self.run_pwc(image_t, image_t1, k_t, k_t1)
-        flipped = self.run_pwc(torch.flip(image_t, dims=[3]), torch.flip(image_t1, dims=[3]), k_t_flip, k_t1_flip)
-        outputs = dict(normal)
-        for name in QUANTITIES:
-            unflip = postprocess.unflip_scene_flow if name.startswith("flow") else postprocess.unflip_disparity
-            outputs[f"{name}_pp"] = [
-                postprocess.border_blend(n, unflip(f)) for n, f in zip(normal[name], flipped[name], strict=True)
-            ]
-        return outputs
+        """The official test-time forward (see :func:`two_pass_forward`) with this network's passes."""
+        return two_pass_forward(self.run_pwc, image_t, image_t1, k_t, k_t1, k_t_flip, k_t1_flip)
+
+
+PassFn = Callable[[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor], dict[str, list[torch.Tensor]]]
+
+
+def two_pass_forward(
+    run_pass: PassFn,
+    image_t: torch.Tensor,
+    image_t1: torch.Tensor,
+    k_t: torch.Tensor,
+    k_t1: torch.Tensor,
+    k_t_flip: torch.Tensor,
+    k_t1_flip: torch.Tensor,
+) -> dict[str, list[torch.Tensor]]:
+    """A normal pass, a pass on both frames mirrored (with the flipped K), and the border blend of the two.
+
+    ``run_pass`` is one network pass (:meth:`MonoSceneFlow.run_pwc` or an ONNX session computing it).
+    Returns the normal-pass lists and the ``<name>_pp`` lists (ARCHITECTURE.md section 6).
+    """
+    normal = run_pass(image_t, image_t1, k_t, k_t1)
+    flipped = run_pass(torch.flip(image_t, dims=[3]), torch.flip(image_t1, dims=[3]), k_t_flip, k_t1_flip)
+    outputs = dict(normal)
+    for name in QUANTITIES:
+        unflip = postprocess.unflip_scene_flow if name.startswith("flow") else postprocess.unflip_disparity
+        outputs[f"{name}_pp"] = [
+            postprocess.border_blend(n, unflip(f)) for n, f in zip(normal[name], flipped[name], strict=True)
+        ]
+    return outputs

@@ -44,7 +44,9 @@ def warp_by_scene_flow(
     grid_v = pixels[:, 1:2] / (h - 1) * 2 - 1
     grid = torch.cat([grid_u, grid_v], dim=1).permute(0, 2, 3, 1)
     warped = F.grid_sample(x, grid, mode="bilinear", padding_mode="zeros", align_corners=True)
-    coverage = F.grid_sample(torch.ones_like(x[:, 0:1]), grid, mode="bilinear", padding_mode="zeros", align_corners=True)
+    coverage = F.grid_sample(
+        torch.ones_like(x[:, 0:1]), grid, mode="bilinear", padding_mode="zeros", align_corners=True
+    )
     return warped * (coverage >= mask_threshold).to(x.dtype)
 
 

@@ -37,6 +37,8 @@ def run(args) -> int:
     for flag in ("backend", "precision"):
         if getattr(args, flag) is not None:
             options[flag] = getattr(args, flag)
+    if args.threads and "threads" in registry.get_spec(args.adapter).options:
+        options.setdefault("threads", args.threads)  # adapters with own thread pools (onnxruntime) get it too
     adapter = registry.create(args.adapter, checkpoint=args.checkpoint, **options)
     frames = parse_frame_spec(args.frames, list_frames(args.data))
     with atomic_output_dir(args.out) as staging:

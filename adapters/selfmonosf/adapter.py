@@ -1,0 +1,154 @@
+"""The ``selfmonosf`` adapter: the official Self-Mono-SF checkpoints through the official test-time pipeline.
+
+Default warp-mask threshold: 0.999 (``ROBUST_MASK_THRESHOLD``), not the official 1.0. With 1.0, float32
+rounding makes about 0.5 % of fully in-bounds pixels sample 1 - 2^-24 and drops them depending on the
+arithmetic order, so the official code's own outputs change with the thread count (up to ~3 % of the
+disparity); 0.999 keeps exactly the pixels that the official test keeps in exact arithmetic (all bilinear
+taps inside the image, up to a 0.1 % border weight) and is reproducible across threads and backends.
+``--set warp_mask_threshold=1.0`` runs the official rule. The threshold is recorded in :meth:`describe`.
+"""
+
+from __future__ import annotations
+
+import collections
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from adapters.base import Adapter, FramePair, Prediction
+from adapters.selfmonosf.checkpoint import CheckpointInfo, load_checkpoint
+from adapters.selfmonosf.intrinsics import resolve_intrinsics
+from adapters.selfmonosf.network import MonoSceneFlow, two_pass_forward
+from adapters.selfmonosf.pipeline import NETWORK_HEIGHT, NETWORK_WIDTH, run_test_time
+from adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD, ROBUST_MASK_THRESHOLD
+from metrics.errors import InputError
+
+DEFAULT_MASK_THRESHOLD = ROBUST_MASK_THRESHOLD
+BACKENDS = ("torch", "onnx")
+PRECISIONS = ("fp32",)
+
+
+def load_network(
+    checkpoint: str | os.PathLike, mask_threshold: float = DEFAULT_MASK_THRESHOLD
+) -> tuple[MonoSceneFlow, CheckpointInfo]:
+    """The network in eval mode with ``checkpoint``'s weights (strictly checked), and the checkpoint's provenance."""
+    network = MonoSceneFlow(mask_threshold=check_threshold(mask_threshold))
+    info = load_checkpoint(network, checkpoint)
+    return network.eval().requires_grad_(False), info
+
+
+def check_threshold(value) -> float:
+    """A warp-mask threshold must be a number in (0, 1] (1.0 = official, 0.999 = robust)."""
+    try:
+        threshold = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"warp_mask_threshold={value!r}: expected a number in (0, 1]") from None
+    if not 0.0 < threshold <= 1.0:
+        raise InputError(f"warp_mask_threshold={value!r}: expected a number in (0, 1]")
+    return threshold
+
+
+class SelfMonoSFAdapter(Adapter):
+    """Self-Mono-SF (Hur & Roth, CVPR 2020) on CPU: PyTorch or onnxruntime backend, fp32."""
+
+    name = "selfmonosf"
+    task = "scene-flow"
+
+    def __init__(
+        self,
+        checkpoint: str | os.PathLike | None = None,
+        warp_mask_threshold: float = DEFAULT_MASK_THRESHOLD,
+        backend: str = "torch",
+        precision: str = "fp32",
+        threads: int | None = None,
+        onnx_model: str | os.PathLike | None = None,
+    ) -> None:
+        if checkpoint is None:
+            raise InputError("adapter 'selfmonosf' needs --checkpoint (e.g. checkpoint_kitti_split.ckpt)")
+        if backend not in BACKENDS:
+            raise InputError(f"backend={backend!r}: expected one of {', '.join(BACKENDS)}")
+        if precision not in PRECISIONS:
+            raise InputError(f"precision={precision!r}: this adapter runs {', '.join(PRECISIONS)} only")
+        if threads is not None and (not isinstance(threads, int) or isinstance(threads, bool) or threads < 1):
+            raise InputError(f"threads={threads!r}: expected a positive integer")
+        if onnx_model is not None and backend != "onnx":
+            raise InputError("onnx_model is only used with backend=onnx")
+        self.threshold = check_threshold(warp_mask_threshold)
+        self.backend, self.precision, self.threads = backend, precision, threads
+        if threads is not None:
+            torch.set_num_threads(threads)
+        self.network, self.checkpoint = load_network(checkpoint, self.threshold)
+        self.onnx_info: dict | None = None
+        self._run_pass = self.network.run_pwc
+        if backend == "onnx":
+            self._run_pass = self._onnx_pass(onnx_model)
+        self._intrinsics_sources: collections.Counter[str] = collections.Counter()
+
+    def _onnx_pass(self, onnx_model: str | os.PathLike | None):
+        from adapters.selfmonosf.onnx_backend import OnnxPass
+        from adapters.selfmonosf.onnx_export import export_onnx
+        from bench.provenance import sha256_file
+
+        if onnx_model is None:  # export this checkpoint now; the session keeps the graph in memory
+            with tempfile.TemporaryDirectory(prefix="selfmonosf-onnx-") as tmp:
+                path = export_onnx(self.network, Path(tmp) / "selfmonosf.onnx", self.checkpoint.sha256)
+                run_pass = OnnxPass(path, self.threads)
+                self.onnx_info = {"path": None, "sha256": sha256_file(path), "exported": True}
+            return run_pass
+        run_pass = OnnxPass(onnx_model, self.threads)
+        if run_pass.checkpoint_sha256 != self.checkpoint.sha256:
+            raise InputError(
+                f"{onnx_model}: exported from checkpoint sha256 {run_pass.checkpoint_sha256}, not {self.checkpoint.path}"
+            )
+        if run_pass.mask_threshold != self.threshold:
+            raise InputError(
+                f"{onnx_model}: exported with warp_mask_threshold={run_pass.mask_threshold}, not {self.threshold}"
+            )
+        self.onnx_info = {"path": str(onnx_model), "sha256": sha256_file(onnx_model), "exported": False}
+        return run_pass
+
+    def forward(self, *network_inputs: torch.Tensor) -> dict[str, list[torch.Tensor]]:
+        """The two-pass test-time forward on the six network inputs (see ``pipeline.network_arguments``)."""
+        return two_pass_forward(self._run_pass, *network_inputs)
+
+    def outputs(self, pair: FramePair) -> dict[str, torch.Tensor]:
+        """Every array of the official pipeline for ``pair`` (input dict, network lists, evaluation outputs)."""
+        k, source = resolve_intrinsics(pair.intrinsics, pair.size[1], pair.frame_id)
+        self._intrinsics_sources[source] += 1
+        return run_test_time(self.forward, pair.image_t, pair.image_t1, k)
+
+    def predict(self, pair: FramePair) -> Prediction:
+        arrays = self.outputs(pair)
+
+        def plane(name: str) -> np.ndarray:
+            return arrays[name][0, 0].numpy().astype(np.float32)
+
+        return Prediction(
+            disp_0=plane("out_disp_l_pp"),
+            disp_1=plane("out_disp_l_pp_next"),
+            flow=arrays["out_flow_pp"][0].permute(1, 2, 0).numpy().astype(np.float32),
+            depth=plane("out_depth_l_pp"),
+        )
+
+    def describe(self) -> dict:
+        return {
+            "adapter": self.name,
+            "task": self.task,
+            "model": "MonoSceneFlow (Hur & Roth, CVPR 2020), official test-time pipeline with flip post-processing",
+            "checkpoint": self.checkpoint.as_dict(),
+            "options": {
+                "warp_mask_threshold": self.threshold,
+                "warp_mask_rule": "official" if self.threshold == OFFICIAL_MASK_THRESHOLD else "robust",
+                "backend": self.backend,
+                "precision": self.precision,
+                "threads": self.threads,
+            },
+            "network_input": [NETWORK_HEIGHT, NETWORK_WIDTH],
+            "intrinsics": "frame calib_cam_to_cam P_rect_02 if present, else the official width -> date lookup",
+            "intrinsics_sources": dict(self._intrinsics_sources),
+            "onnx": self.onnx_info,
+            "torch": torch.__version__,
+        }

@@ -121,17 +121,7 @@ class SelfMonoSFAdapter(Adapter):
         return run_test_time(self.forward, pair.image_t, pair.image_t1, k)
 
     def predict(self, pair: FramePair) -> Prediction:
-        arrays = self.outputs(pair)
-
-        def plane(name: str) -> np.ndarray:
-            return arrays[name][0, 0].numpy().astype(np.float32)
-
-        return Prediction(
-            disp_0=plane("out_disp_l_pp"),
-            disp_1=plane("out_disp_l_pp_next"),
-            flow=arrays["out_flow_pp"][0].permute(1, 2, 0).numpy().astype(np.float32),
-            depth=plane("out_depth_l_pp"),
-        )
+        return prediction_from_outputs(self.outputs(pair))
 
     def describe(self) -> dict:
         return {
@@ -152,3 +142,18 @@ class SelfMonoSFAdapter(Adapter):
             "onnx": self.onnx_info,
             "torch": torch.__version__,
         }
+
+
+def prediction_from_outputs(arrays: dict[str, torch.Tensor]) -> Prediction:
+    """The KITTI arrays of one pipeline run: disp_0 = out_disp_l_pp, disp_1 = out_disp_l_pp_next,
+    flow = out_flow_pp as H x W x 2, depth = out_depth_l_pp (float32, original resolution)."""
+
+    def plane(name: str) -> np.ndarray:
+        return arrays[name][0, 0].numpy().astype(np.float32)
+
+    return Prediction(
+        disp_0=plane("out_disp_l_pp"),
+        disp_1=plane("out_disp_l_pp_next"),
+        flow=arrays["out_flow_pp"][0].permute(1, 2, 0).numpy().astype(np.float32),
+        depth=plane("out_depth_l_pp"),
+    )

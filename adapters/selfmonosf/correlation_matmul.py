@@ -1,0 +1,72 @@
+"""The 81-channel cost volume as batched matrix products over width tiles (the CPU-fast formulation).
+
+Same quantity as :func:`adapters.selfmonosf.correlation.correlation`:
+
+    corr[dy, dx](y, x) = (1 / C) * sum_c f1[c, y, x] * f2[c, y + dy, x + dx],   dy, dx in -r..r,
+
+with f2 zero outside the image; output channel ``(dy + r) * (2r + 1) + (dx + r)``.
+
+Instead of (2r+1)^2 multiply-and-reduce passes over the whole maps, the width is cut into tiles of T
+columns. For a tile of f1 (T x C, channels innermost) and the T + 2r columns of row y + dy of f2 that its
+displacements can reach (C x (T + 2r)), one T x (T + 2r) matrix product yields every dot product of the
+tile with that row window; the wanted ones are its 2r + 1 diagonals, ``M[t, t + dx + r]``. One batched
+matmul per dy covers all rows and tiles (batch = H x B x W / T), so the whole volume costs 2r + 1 BLAS
+calls, computing (T + 2r) / (2r + 1) times the strictly needed products (2.3x for T = 13) at matmul speed.
+The f2 tiles are materialised once (``unfold`` + copy, (T + 2r) / T times f2) and sliced per dy without
+copies; the diagonals are read through a strided view and written, divided by C, into the output.
+
+The result is a B x (2r+1)^2 x H x W tensor whose memory is laid out H, B, W, channel (channels innermost,
+like channels-last): the decoder's concatenation reads it at full speed. Sums run in a different order than
+the reference, so results agree to float rounding (about 1e-7 relative in fp32), not bit for bit.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+
+from adapters.selfmonosf.correlation import MAX_DISPLACEMENT
+
+
+def tile_width(width: int) -> int:
+    """Tile width T: the largest divisor of ``width`` in 8..16 (no padding), else 16 (the width is padded)."""
+    for tile in range(16, 7, -1):
+        if width % tile == 0:
+            return tile
+    return 16 if width > 16 else width
+
+
+def correlation_matmul(
+    f1: torch.Tensor, f2: torch.Tensor, max_displacement: int = MAX_DISPLACEMENT, tile: int | None = None
+) -> torch.Tensor:
+    """B x (2r+1)^2 x H x W cost volume of two B x C x H x W maps (any memory format, float dtype)."""
+    if f1.shape != f2.shape or f1.dim() != 4:
+        raise ValueError(
+            f"correlation expects two equal B x C x H x W maps, got {tuple(f1.shape)} and {tuple(f2.shape)}"
+        )
+    r = max_displacement
+    window = 2 * r + 1
+    batch, channels, height, width = f1.shape
+    tile = tile or tile_width(width)
+    padded_width = -(-width // tile) * tile
+    tiles = padded_width // tile
+    # f1 as H x B x W' x C (channels innermost), viewed as tiles: H x B x tiles x T x C
+    a = f1.permute(2, 0, 3, 1)
+    if padded_width != width:
+        a = F.pad(a, (0, 0, 0, padded_width - width))
+    a = a.contiguous().view(height, batch, tiles, tile, channels)
+    # f2 zero-padded by r (and the tile padding), H+2r x B x W'+2r x C, then every tile's reach
+    # H+2r x B x tiles x C x (T+2r) materialised once
+    p = F.pad(f2.permute(2, 0, 3, 1), (0, 0, r, r + padded_width - width, 0, 0, r, r))
+    reach = p.unfold(2, tile + 2 * r, tile).contiguous()
+    out = torch.empty(height, batch, padded_width, window, window, dtype=f1.dtype, device=f1.device)
+    out_tiles = out.view(height, batch, tiles, tile, window, window)
+    for dy in range(window):
+        products = torch.matmul(a, reach[dy : dy + height])  # H x B x tiles x T x (T + 2r)
+        s = products.stride()
+        diagonals = products.as_strided(  # [..., t, dx] = products[..., t, t + dx]
+            (height, batch, tiles, tile, window), (s[0], s[1], s[2], s[3] + s[4], s[4]), products.storage_offset()
+        )
+        torch.div(diagonals, channels, out=out_tiles[:, :, :, :, dy, :])
+    volume = out.view(height, batch, padded_width, window * window)[:, :, :width]
+    return volume.permute(1, 3, 0, 2)

@@ -1,0 +1,196 @@
+"""The Self-Mono-SF test-time forward arranged for CPU speed: the computation of
+``two_pass_forward(network.run_pwc, ...)`` (ARCHITECTURE.md sections 3-6), reorganised, not approximated.
+
+What differs from the reference arrangement, and why each keeps the outputs (to float rounding):
+
+* **One batch of four.** The normal pass and the mirrored pass, each with its forward (t -> t+1) and backward
+  (t+1 -> t) direction, share all weights and never interact until the final blend, so they run as one
+  batch ``[t, t mirrored, t+1, t+1 mirrored]``: one pyramid call on four images, then per level one
+  correlation, one warp and one decoder call on four samples instead of four calls on one. Sample s is
+  paired with sample ``SWAP[s]`` (t with t+1), and warped with its own K (``[K_t, K_t flipped, K_t1,
+  K_t1 flipped]``), exactly the pairs of the reference.
+* **Channels-last** activations and weights (oneDNN's fast layout on CPU), LeakyReLU in place, and channel
+  concatenations done in that layout (a plain ``torch.cat`` of channels-last maps is 3x slower).
+* **The cost volume as batched matrix products** (:mod:`.correlation_matmul`), 9 BLAS calls per level.
+* **bf16** (``precision="bf16"``, CPUs with AVX512-BF16 / AMX only): the pyramid, correlation, decoder and
+  context convolution stacks run in bfloat16; the flow and disparity heads, the residual sums, the sigmoid,
+  the warping geometry and grid sampling, and all post-processing stay float32.
+
+Every stage is an ``nn.Module`` so :mod:`bench.stage_timing` can attribute time to it (see :func:`stages`).
+"""
+
+from __future__ import annotations
+
+import copy
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from adapters.selfmonosf import postprocess
+from adapters.selfmonosf.correlation_matmul import correlation_matmul
+from adapters.selfmonosf.layers import DISP_SCALE, LRELU_SLOPE
+from adapters.selfmonosf.network import NUM_LEVELS, QUANTITIES, MonoSceneFlow, resize_as
+from adapters.selfmonosf.warping import warp_by_scene_flow
+
+PRECISIONS = {"fp32": torch.float32, "bf16": torch.bfloat16}
+# batch layout: 0 = t, 1 = t mirrored, 2 = t+1, 3 = t+1 mirrored; each sample's partner frame
+SWAP = (2, 3, 0, 1)
+# (quantity, sample of the normal pass, sample of the mirrored pass)
+QUANTITY_SAMPLES = (("flow_f", 0, 1), ("flow_b", 2, 3), ("disp_l1", 0, 1), ("disp_l2", 2, 3))
+
+
+def bf16_supported() -> bool:
+    """Whether oneDNN runs bf16 convolutions natively here (AVX512-BF16 or AMX-BF16)."""
+    probe = getattr(torch.ops.mkldnn, "_is_mkldnn_bf16_supported", None)
+    try:
+        return bool(probe()) if probe is not None else False
+    except RuntimeError:
+        return False
+
+
+def cat_channels_last(parts: list[torch.Tensor]) -> torch.Tensor:
+    """Concatenate B x C_i x H x W maps along channels into a channels-last tensor (any input layouts)."""
+    return torch.cat([part.permute(0, 2, 3, 1) for part in parts], dim=3).permute(0, 3, 1, 2)
+
+
+class CostVolume(nn.Module):
+    """LeakyReLU(0.1) of the 81-channel correlation (the model never uses the volume without it)."""
+
+    def forward(self, f1: torch.Tensor, f2: torch.Tensor) -> torch.Tensor:
+        return F.leaky_relu_(correlation_matmul(f1, f2), LRELU_SLOPE)
+
+
+class FeatureWarp(nn.Module):
+    """The scene-flow warp of :func:`warp_by_scene_flow`, sampling in float32 whatever the feature dtype."""
+
+    def __init__(self, mask_threshold: float) -> None:
+        super().__init__()
+        self.mask_threshold = float(mask_threshold)
+
+    def forward(self, x, scene_flow, disp, k, input_size: tuple[int, int]) -> torch.Tensor:
+        warped = warp_by_scene_flow(x.float(), scene_flow, disp, k, input_size, self.mask_threshold)
+        return warped.to(x.dtype)
+
+
+class FlipPostProcess(nn.Module):
+    """Final upsampling of every level's estimate and the border blend of the two passes (float32).
+
+    Takes the per-level (flow, disparity) of the batch of four, coarsest first, and the output sizes
+    finest first; returns the reference's dict: ``flow_f`` ... lists (normal pass) and ``<name>_pp`` lists.
+    """
+
+    def forward(self, estimates: list[tuple[torch.Tensor, torch.Tensor]], sizes: list[tuple[int, int]]) -> dict:
+        outputs: dict[str, list[torch.Tensor]] = {name: [] for name in QUANTITIES}
+        outputs.update({f"{name}_pp": [] for name in QUANTITIES})
+        for index, (flow, disp) in enumerate(estimates[::-1]):
+            resized = {
+                "flow": resize_as(flow.contiguous(), *sizes[index]),
+                "disp": resize_as(disp.contiguous(), *sizes[index]),
+            }
+            for name, normal_sample, mirrored_sample in QUANTITY_SAMPLES:
+                kind = "flow" if name.startswith("flow") else "disp"
+                normal = resized[kind][normal_sample : normal_sample + 1]
+                mirrored = resized[kind][mirrored_sample : mirrored_sample + 1]
+                unflip = postprocess.unflip_scene_flow if kind == "flow" else postprocess.unflip_disparity
+                outputs[name].append(normal)
+                outputs[f"{name}_pp"].append(postprocess.border_blend(normal, unflip(mirrored)))
+        return outputs
+
+
+class FastTestTimeForward(nn.Module):
+    """``forward(image_t, image_t1, k_t, k_t1, k_t_flip, k_t1_flip)`` -> the dict of ``two_pass_forward``.
+
+    Holds its own copy of ``network``'s weights (channels-last; bf16 for the conv stacks when
+    ``precision="bf16"``), so the network itself stays untouched for the reference path and ONNX export.
+    """
+
+    def __init__(self, network: MonoSceneFlow, precision: str = "fp32") -> None:
+        super().__init__()
+        if precision not in PRECISIONS:
+            raise ValueError(f"precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
+        if precision == "bf16" and not bf16_supported():
+            raise RuntimeError("this CPU has no native bf16 support (AVX512-BF16 / AMX-BF16)")
+        self.precision = precision
+        self.dtype = PRECISIONS[precision]
+        net = copy.deepcopy(network).eval().requires_grad_(False)
+        for module in net.modules():
+            if isinstance(module, nn.LeakyReLU):
+                module.inplace = True
+        net = net.to(memory_format=torch.channels_last)
+        self.pyramid = net.feature_pyramid_extractor.to(self.dtype)
+        self.upconvs = net.upconv_layers.to(self.dtype)
+        self.decoders = nn.ModuleList(decoder.convs.to(self.dtype) for decoder in net.flow_estimators)
+        self.flow_heads = nn.ModuleList(decoder.conv_sf.float() for decoder in net.flow_estimators)
+        self.disp_heads = nn.ModuleList(decoder.conv_d1.float() for decoder in net.flow_estimators)
+        self.context = net.context_networks.convs.to(self.dtype)
+        self.context_flow_head = net.context_networks.conv_sf.float()
+        self.context_disp_head = net.context_networks.conv_d1.float()  # conv + sigmoid
+        self.cost_volume = CostVolume()
+        self.warp = FeatureWarp(network.mask_threshold)
+        self.postprocess = FlipPostProcess()
+
+    def stages(self) -> dict[str, list[nn.Module]]:
+        """The modules of each stage, for :class:`bench.stage_timing.StageTimer`."""
+        return {
+            "pyramid": [self.pyramid],
+            "correlation": [self.cost_volume],
+            "decoders": [
+                *self.decoders,
+                *self.upconvs,
+                *self.flow_heads,
+                *self.disp_heads,
+                self.context,
+                self.context_flow_head,
+                self.context_disp_head,
+            ],
+            "warping": [self.warp],
+            "post-processing": [self.postprocess],
+        }
+
+    def _heads(self, level: int, feature: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        feature = feature.float()
+        return self.flow_heads[level](feature), self.disp_heads[level](feature)
+
+    def forward(
+        self,
+        image_t: torch.Tensor,
+        image_t1: torch.Tensor,
+        k_t: torch.Tensor,
+        k_t1: torch.Tensor,
+        k_t_flip: torch.Tensor,
+        k_t1_flip: torch.Tensor,
+    ) -> dict[str, list[torch.Tensor]]:
+        input_size = (int(image_t.shape[2]), int(image_t.shape[3]))
+        images = torch.cat([image_t, torch.flip(image_t, [3]), image_t1, torch.flip(image_t1, [3])])
+        images = images.to(self.dtype).contiguous(memory_format=torch.channels_last)
+        k = torch.cat([k_t, k_t_flip, k_t1, k_t1_flip])
+        swap = torch.tensor(SWAP)
+        pyramid = self.pyramid(images)
+        estimates = []
+        for level in range(NUM_LEVELS):
+            x = pyramid[level]
+            partner = x.index_select(0, swap)
+            if level == 0:
+                decoder_input = cat_channels_last([self.cost_volume(x, partner), x])
+            else:
+                h, w = int(x.shape[2]), int(x.shape[3])
+                flow, disp = resize_as(flow, h, w), resize_as(disp, h, w)
+                feature = self.upconvs[level - 1](feature)
+                warped = self.warp(partner, flow, disp, k, input_size)
+                parts = [self.cost_volume(x, warped), x, feature, flow.to(self.dtype), disp.to(self.dtype)]
+                decoder_input = cat_channels_last(parts)
+            feature = self.decoders[level](decoder_input)
+            residual, disp = self._heads(level, feature)
+            flow = residual if level == 0 else flow + residual
+            if level < NUM_LEVELS - 1:
+                disp = torch.sigmoid(disp) * DISP_SCALE
+            else:
+                context_input = cat_channels_last([feature, flow.to(self.dtype), disp.to(self.dtype)])
+                context = self.context(context_input).float()
+                flow = flow + self.context_flow_head(context)
+                disp = self.context_disp_head(context) * DISP_SCALE
+            estimates.append((flow, disp))
+        # estimate i (finest first) is resized to the finest-first pyramid entry i, the image size first
+        sizes = [input_size] + [(int(f.shape[2]), int(f.shape[3])) for f in pyramid[::-1]]
+        return self.postprocess(estimates, sizes)

@@ -59,6 +59,27 @@ def export_onnx(network: MonoSceneFlow, out_path: str | os.PathLike, checkpoint_
     out_path = Path(out_path)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     network = network.eval()
+    threads = torch.get_num_threads()
+    # Tracing executes ~4,000 small ops; with several threads their synchronisation costs more than it saves
+    # (measured under load: 49 s with 2 threads, 21 s with 1).
+    torch.set_num_threads(1)
+    try:
+        _trace_to_file(network, out_path)
+    finally:
+        torch.set_num_threads(threads)
+    model = onnx.load(str(out_path))
+    for key, value in (
+        (META_KIND, GRAPH_KIND),
+        (META_CHECKPOINT, checkpoint_sha256),
+        (META_THRESHOLD, repr(network.mask_threshold)),
+    ):
+        entry = model.metadata_props.add()
+        entry.key, entry.value = key, value
+    onnx.save(model, str(out_path))
+    return out_path
+
+
+def _trace_to_file(network: MonoSceneFlow, out_path: Path) -> None:
     with torch.no_grad(), warnings.catch_warnings():
         # The tracer warns about every Python int taken from a shape; the shapes are fixed on purpose.
         warnings.simplefilter("ignore")
@@ -72,13 +93,3 @@ def export_onnx(network: MonoSceneFlow, out_path: str | os.PathLike, checkpoint_
             output_names=list(OUTPUT_NAMES),
             do_constant_folding=True,
         )
-    model = onnx.load(str(out_path))
-    for key, value in (
-        (META_KIND, GRAPH_KIND),
-        (META_CHECKPOINT, checkpoint_sha256),
-        (META_THRESHOLD, repr(network.mask_threshold)),
-    ):
-        entry = model.metadata_props.add()
-        entry.key, entry.value = key, value
-    onnx.save(model, str(out_path))
-    return out_path

@@ -135,7 +135,9 @@ def build_convolution(shape: ConvShape, seed: int = 0):
     return conv, x
 
 
-def time_convolution(shape: ConvShape, runs: int = 7, warmup: int = 2, seed: int = 0) -> float:
+def time_convolution(
+    shape: ConvShape, runs: int = 7, warmup: int = 2, seed: int = 0, clock: str = "wall"
+) -> float:
     """Median seconds of one execution of ``shape`` as a plain eager fp32 NCHW ``nn.Conv2d`` (batch 1).
 
     Uses the thread count already set on torch (see :func:`bench.timing.pin_compute_threads`).
@@ -144,7 +146,7 @@ def time_convolution(shape: ConvShape, runs: int = 7, warmup: int = 2, seed: int
 
     conv, x = build_convolution(shape, seed)
     with torch.no_grad():
-        return time_function(lambda: conv(x), runs=runs, warmup=warmup).median_s
+        return time_function(lambda: conv(x), runs=runs, warmup=warmup, clock=clock).median_s
 
 
 @dataclass(frozen=True)
@@ -172,15 +174,65 @@ class ConvFloor:
         }
 
 
-def measure_conv_floor(shapes: list[ConvShape] | None = None, runs: int = 7, warmup: int = 2) -> ConvFloor:
-    """Time every shape alone (median of ``runs`` after ``warmup``) and sum median x count."""
+def measure_conv_floor(
+    shapes: list[ConvShape] | None = None, runs: int = 7, warmup: int = 2, clock: str = "wall"
+) -> ConvFloor:
+    """Time every shape alone (median of ``runs`` after ``warmup``, ``clock`` as in
+    :func:`bench.timing.time_function`) and sum median x count."""
     shapes = selfmonosf_convolutions() if shapes is None else shapes
     rows = []
     total = 0.0
     for shape in shapes:
-        median = time_convolution(shape, runs=runs, warmup=warmup)
+        median = time_convolution(shape, runs=runs, warmup=warmup, clock=clock)
         total += median * shape.count
         row = shape.as_dict()
         row.update(median_s=median, total_s=median * shape.count, gflop_per_s=shape.macs * 2 / median / 1e9)
         rows.append(row)
     return ConvFloor(total_s=total, gflop=total_gflop(shapes), runs=runs, warmup=warmup, per_conv=tuple(rows))
+
+
+def paired_floor_ratios(
+    forward, shapes: list[ConvShape] | None = None, rounds: int = 10, clock: str = "wall"
+) -> dict:
+    """forward / floor measured side by side: each round times one forward, then every convolution once.
+
+    On a shared host the load changes over seconds; a ratio taken within one round (about two forwards
+    long) sees nearly the same load in numerator and denominator, so the median of the per-round ratios
+    is robust where separately measured medians are not. Each round's floor sums single timings of each
+    shape x count (one warm-up call of everything precedes the first round).
+    """
+    import torch
+
+    from bench.timing import CLOCKS, summarize
+
+    if rounds < 1:
+        raise ValueError(f"rounds must be >= 1, got {rounds}")
+    shapes = selfmonosf_convolutions() if shapes is None else shapes
+    timer = CLOCKS[clock]
+    prepared = [(build_convolution(shape), shape.count) for shape in shapes]
+    ratios, forwards, floors = [], [], []
+    with torch.no_grad():
+        forward()
+        for (conv, x), _ in prepared:
+            conv(x)
+        for _ in range(rounds):
+            start = timer()
+            forward()
+            forward_s = timer() - start
+            floor_s = 0.0
+            for (conv, x), count in prepared:
+                start = timer()
+                conv(x)
+                floor_s += (timer() - start) * count
+            forwards.append(forward_s)
+            floors.append(floor_s)
+            ratios.append(forward_s / floor_s)
+    stats = summarize(ratios)
+    return {
+        "forward_over_floor_paired": stats.median_s,
+        "forward_over_floor_paired_iqr": stats.iqr_s,
+        "rounds": rounds,
+        "ratios": list(stats.samples_s),
+        "forward_s": forwards,
+        "floor_s": floors,
+    }

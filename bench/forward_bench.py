@@ -15,6 +15,7 @@ their own pre- and post-processing; their ``forward_over_floor`` is ``None``.
 from __future__ import annotations
 
 from adapters.base import Adapter, FramePair
+from bench.conv_floor import paired_floor_ratios
 from bench.stage_timing import time_stages
 from bench.timing import measure_peak_rss, time_function
 
@@ -51,10 +52,13 @@ def benchmark_adapter(
     warmup: int = 3,
     stage_runs: int = 3,
     conv_floor_s: float | None = None,
+    paired_rounds: int = 0,
+    clock: str = "wall",
 ) -> dict:
     """Time ``adapter`` on ``pair``: median / IQR of ``runs`` after ``warmup``, stages, peak RSS.
 
-    ``forward_over_floor`` = forward median / ``conv_floor_s`` when both exist (forward mode only).
+    ``forward_over_floor`` = forward median / ``conv_floor_s`` when both exist (forward mode only);
+    ``paired_rounds`` > 0 adds the side-by-side ratio of :func:`bench.conv_floor.paired_floor_ratios`.
     """
     if hasattr(adapter, "benchmark_forward"):
         forward = adapter.benchmark_forward(pair)
@@ -62,12 +66,20 @@ def benchmark_adapter(
     else:
         forward = lambda: adapter.predict(pair)  # noqa: E731
         mode = "predict"
-    stats = time_function(forward, runs=runs, warmup=warmup)
+    stats = time_function(forward, runs=runs, warmup=warmup, clock=clock)
     memory = measure_peak_rss(forward)
     stages = None
-    if mode == "forward" and hasattr(adapter, "benchmark_stages"):
-        stages = time_stages(forward, adapter.benchmark_stages(), runs=stage_runs, warmup=0)
+    stage_modules = (
+        adapter.benchmark_stages() if mode == "forward" and hasattr(adapter, "benchmark_stages") else {}
+    )
+    if stage_modules:
+        stages = time_stages(forward, stage_modules, runs=stage_runs, warmup=0)
     ratio = stats.median_s / conv_floor_s if (mode == "forward" and conv_floor_s) else None
+    paired = (
+        paired_floor_ratios(forward, rounds=paired_rounds, clock=clock)
+        if mode == "forward" and paired_rounds
+        else None
+    )
     return {
         "adapter": adapter.describe(),
         "mode": mode,
@@ -83,6 +95,9 @@ def benchmark_adapter(
         "stage_runs": stage_runs if stages is not None else 0,
         "conv_floor_s": conv_floor_s if mode == "forward" else None,
         "forward_over_floor": ratio,
+        "forward_over_floor_paired": paired["forward_over_floor_paired"] if paired else None,
+        "paired": paired,
+        "clock": clock,
         "peak_rss_bytes": memory["peak_rss_bytes"],
         "peak_rss_method": memory["method"],
     }

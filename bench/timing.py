@@ -82,8 +82,21 @@ def summarize(samples_s: list[float] | tuple[float, ...], warmup: int = 0) -> Ti
     )
 
 
-def time_function(fn: Callable[[], object], runs: int = 10, warmup: int = 2) -> TimingStats:
-    """Call ``fn`` ``warmup`` times untimed, then ``runs`` times, each timed with ``perf_counter``."""
+CLOCKS: dict[str, Callable[[], float]] = {"wall": time.perf_counter, "cpu": time.process_time}
+
+
+def time_function(
+    fn: Callable[[], object], runs: int = 10, warmup: int = 2, clock: str = "wall"
+) -> TimingStats:
+    """Call ``fn`` ``warmup`` times untimed, then ``runs`` times, each timed with ``clock``.
+
+    ``wall`` is ``perf_counter`` (the default and what runtime means); ``cpu`` is the process's CPU time
+    (``process_time``, all threads summed), a contention-robust proxy on a shared host when one thread
+    is used: other processes then lengthen wall time but not the CPU time this work needs.
+    """
+    if clock not in CLOCKS:
+        raise ValueError(f"clock must be one of {', '.join(CLOCKS)}, got {clock!r}")
+    timer = CLOCKS[clock]
     if runs < 1:
         raise ValueError(f"runs must be >= 1, got {runs}")
     if warmup < 0:
@@ -92,9 +105,9 @@ def time_function(fn: Callable[[], object], runs: int = 10, warmup: int = 2) -> 
         fn()
     samples = []
     for _ in range(runs):
-        start = time.perf_counter()
+        start = timer()
         fn()
-        samples.append(time.perf_counter() - start)
+        samples.append(timer() - start)
     return summarize(samples, warmup=warmup)
 
 

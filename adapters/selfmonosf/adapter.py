@@ -6,12 +6,19 @@ arithmetic order, so the official code's own outputs change with the thread coun
 disparity); 0.999 keeps exactly the pixels that the official test keeps in exact arithmetic (all bilinear
 taps inside the image, up to a 0.1 % border weight) and is reproducible across threads and backends.
 ``--set warp_mask_threshold=1.0`` runs the official rule. The threshold is recorded in :meth:`describe`.
+
+Torch backend arrangements (``forward_impl``): ``fast`` (default), :mod:`.fast_forward` (both passes and
+directions as one batch, channels-last, matmul correlation; optionally bf16 conv stacks), or ``reference``,
+the module-by-module port run pass by pass. Both compute the official forward and match the golden.
+``precision=bf16`` needs a CPU with native bf16 (AVX512-BF16 / AMX-BF16); elsewhere the adapter warns and
+runs fp32, and :meth:`describe` records the precision actually used.
 """
 
 from __future__ import annotations
 
 import collections
 import os
+import sys
 import tempfile
 from pathlib import Path
 
@@ -19,16 +26,25 @@ import numpy as np
 import torch
 
 from adapters.base import Adapter, FramePair, Prediction
+from adapters.selfmonosf.allocator import keep_freed_memory
 from adapters.selfmonosf.checkpoint import CheckpointInfo, load_checkpoint
+from adapters.selfmonosf.fast_forward import FastTestTimeForward, bf16_supported
 from adapters.selfmonosf.intrinsics import resolve_intrinsics
 from adapters.selfmonosf.network import MonoSceneFlow, two_pass_forward
-from adapters.selfmonosf.pipeline import NETWORK_HEIGHT, NETWORK_WIDTH, run_test_time
+from adapters.selfmonosf.pipeline import (
+    NETWORK_HEIGHT,
+    NETWORK_WIDTH,
+    network_arguments,
+    prepare_inputs,
+    run_test_time,
+)
 from adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD, ROBUST_MASK_THRESHOLD
 from metrics.errors import InputError
 
 DEFAULT_MASK_THRESHOLD = ROBUST_MASK_THRESHOLD
 BACKENDS = ("torch", "onnx")
-PRECISIONS = ("fp32",)
+PRECISIONS = ("fp32", "bf16")
+FORWARD_IMPLS = ("fast", "reference")
 
 
 def load_network(
@@ -52,7 +68,7 @@ def check_threshold(value) -> float:
 
 
 class SelfMonoSFAdapter(Adapter):
-    """Self-Mono-SF (Hur & Roth, CVPR 2020) on CPU: PyTorch or onnxruntime backend, fp32."""
+    """Self-Mono-SF (Hur & Roth, CVPR 2020) on CPU: PyTorch (fp32 or bf16) or onnxruntime (fp32) backend."""
 
     name = "selfmonosf"
     task = "scene-flow"
@@ -65,13 +81,20 @@ class SelfMonoSFAdapter(Adapter):
         precision: str = "fp32",
         threads: int | None = None,
         onnx_model: str | os.PathLike | None = None,
+        forward_impl: str = "fast",
     ) -> None:
         if checkpoint is None:
             raise InputError("adapter 'selfmonosf' needs --checkpoint (e.g. checkpoint_kitti_split.ckpt)")
         if backend not in BACKENDS:
             raise InputError(f"backend={backend!r}: expected one of {', '.join(BACKENDS)}")
         if precision not in PRECISIONS:
-            raise InputError(f"precision={precision!r}: this adapter runs {', '.join(PRECISIONS)} only")
+            raise InputError(f"precision={precision!r}: expected one of {', '.join(PRECISIONS)}")
+        if forward_impl not in FORWARD_IMPLS:
+            raise InputError(f"forward_impl={forward_impl!r}: expected one of {', '.join(FORWARD_IMPLS)}")
+        if precision == "bf16" and (backend != "torch" or forward_impl != "fast"):
+            raise InputError(
+                "precision=bf16 is a mode of the torch backend's fast forward (backend=torch, forward_impl=fast)"
+            )
         if threads is not None and (not isinstance(threads, int) or isinstance(threads, bool) or threads < 1):
             raise InputError(f"threads={threads!r}: expected a positive integer")
         if onnx_model is not None and backend != "onnx":
@@ -83,8 +106,22 @@ class SelfMonoSFAdapter(Adapter):
         self.network, self.checkpoint = load_network(checkpoint, self.threshold)
         self.onnx_info: dict | None = None
         self._run_pass = self.network.run_pwc
+        self.forward_impl = forward_impl if backend == "torch" else None
+        self.precision_used = precision
+        self.precision_note: str | None = None
+        self.allocator: dict | None = None
+        self._fast: FastTestTimeForward | None = None
         if backend == "onnx":
             self._run_pass = self._onnx_pass(onnx_model)
+        elif forward_impl == "fast":
+            if precision == "bf16" and not bf16_supported():
+                self.precision_used = "fp32"
+                self.precision_note = (
+                    "bf16 requested but this CPU has no native bf16 (AVX512-BF16/AMX-BF16): ran fp32"
+                )
+                print(f"selfmonosf: {self.precision_note}", file=sys.stderr)
+            self._fast = FastTestTimeForward(self.network, self.precision_used)
+            self.allocator = keep_freed_memory()
         self._intrinsics_sources: collections.Counter[str] = collections.Counter()
 
     def _onnx_pass(self, onnx_model: str | os.PathLike | None):
@@ -112,7 +149,33 @@ class SelfMonoSFAdapter(Adapter):
 
     def forward(self, *network_inputs: torch.Tensor) -> dict[str, list[torch.Tensor]]:
         """The two-pass test-time forward on the six network inputs (see ``pipeline.network_arguments``)."""
+        if self._fast is not None:
+            return self._fast(*network_inputs)
         return two_pass_forward(self._run_pass, *network_inputs)
+
+    def benchmark_forward(self, pair: FramePair):
+        """A zero-argument function running :meth:`forward` on ``pair``'s prepared network input (for ``monosf bench``)."""
+        k, _ = resolve_intrinsics(pair.intrinsics, pair.size[1], pair.frame_id)
+        arguments = network_arguments(prepare_inputs(pair.image_t, pair.image_t1, k))
+
+        def run() -> dict[str, list[torch.Tensor]]:
+            with torch.inference_mode():
+                return self.forward(*arguments)
+
+        return run
+
+    def benchmark_stages(self) -> dict:
+        """Modules per stage (pyramid, correlation, decoders, warping, post-processing); empty for ONNX."""
+        if self._fast is not None:
+            return self._fast.stages()
+        if self.backend != "torch":
+            return {}
+        network = self.network  # the reference port: correlation is a function, counted in "other"
+        return {
+            "pyramid": [network.feature_pyramid_extractor],
+            "decoders": [*network.flow_estimators, *network.upconv_layers, network.context_networks],
+            "warping": [network.warping_layer_sf],
+        }
 
     def outputs(self, pair: FramePair) -> dict[str, torch.Tensor]:
         """Every array of the official pipeline for ``pair`` (input dict, network lists, evaluation outputs)."""
@@ -135,7 +198,17 @@ class SelfMonoSFAdapter(Adapter):
                 "backend": self.backend,
                 "precision": self.precision,
                 "threads": self.threads,
+                "forward_impl": self.forward_impl,
             },
+            "precision_used": self.precision_used,
+            "precision_note": self.precision_note,
+            "bf16_policy": (
+                "bf16: pyramid, correlation, decoder and context conv stacks; fp32: flow/disparity heads, "
+                "residual sums, sigmoid, warping geometry and sampling, post-processing"
+                if self.precision_used == "bf16"
+                else None
+            ),
+            "allocator": self.allocator,
             "network_input": [NETWORK_HEIGHT, NETWORK_WIDTH],
             "intrinsics": "frame calib_cam_to_cam P_rect_02 if present, else the official width -> date lookup",
             "intrinsics_sources": dict(self._intrinsics_sources),

@@ -29,11 +29,16 @@ from adapters.selfmonosf.correlation import MAX_DISPLACEMENT
 
 
 def tile_width(width: int) -> int:
-    """Tile width T: the largest divisor of ``width`` in 8..16 (no padding), else 16 (the width is padded)."""
-    for tile in range(16, 7, -1):
+    """Tile width T: the largest divisor of ``width`` in 8..13 (no padding needed), else 13 (width padded).
+
+    Larger tiles mean fewer, larger matmuls but more wasted products ((T + 2r) / (2r + 1)); around 13 the two
+    balance (measured at 64 x 208: T = 13 beats 8, 16 and 26 in fp32 and bf16). KITTI's 832-px network
+    width gives level widths 13 * 2^k, so T = 13 everywhere there.
+    """
+    for tile in range(13, 7, -1):
         if width % tile == 0:
             return tile
-    return 16 if width > 16 else width
+    return min(13, width)
 
 
 def correlation_matmul(
@@ -65,7 +70,9 @@ def correlation_matmul(
         products = torch.matmul(a, reach[dy : dy + height])  # H x B x tiles x T x (T + 2r)
         s = products.stride()
         diagonals = products.as_strided(  # [..., t, dx] = products[..., t, t + dx]
-            (height, batch, tiles, tile, window), (s[0], s[1], s[2], s[3] + s[4], s[4]), products.storage_offset()
+            (height, batch, tiles, tile, window),
+            (s[0], s[1], s[2], s[3] + s[4], s[4]),
+            products.storage_offset(),
         )
         torch.div(diagonals, channels, out=out_tiles[:, :, :, :, dy, :])
     volume = out.view(height, batch, padded_width, window * window)[:, :, :width]

@@ -9,8 +9,10 @@ What differs from the reference arrangement, and why each keeps the outputs (to 
   correlation, one warp and one decoder call on four samples instead of four calls on one. Sample s is
   paired with sample ``SWAP[s]`` (t with t+1), and warped with its own K (``[K_t, K_t flipped, K_t1,
   K_t1 flipped]``), exactly the pairs of the reference.
-* **Channels-last** activations and weights (oneDNN's fast layout on CPU), LeakyReLU in place, and channel
-  concatenations done in that layout (a plain ``torch.cat`` of channels-last maps is 3x slower).
+* **Channels-last** activations and weights (oneDNN's fast layout on CPU), each conv + LeakyReLU as one
+  oneDNN call with the activation fused (bit-identical to conv then LeakyReLU in fp32; where the fused op is
+  missing, conv then in-place LeakyReLU), and channel concatenations done in that layout (a plain
+  ``torch.cat`` of channels-last maps is 3x slower).
 * **The cost volume as batched matrix products** (:mod:`.correlation_matmul`), 9 BLAS calls per level.
 * **bf16** (``precision="bf16"``, CPUs with AVX512-BF16 / AMX only): the pyramid, correlation, decoder and
   context convolution stacks run in bfloat16; the flow and disparity heads, the residual sums, the sigmoid,
@@ -34,7 +36,7 @@ from adapters.selfmonosf.network import NUM_LEVELS, QUANTITIES, MonoSceneFlow, r
 from adapters.selfmonosf.warping import warp_by_scene_flow
 
 PRECISIONS = {"fp32": torch.float32, "bf16": torch.bfloat16}
-# batch layout: 0 = t, 1 = t mirrored, 2 = t+1, 3 = t+1 mirrored; each sample's partner frame
+# batch layout: 0 = t, 1 = t mirrored, 2 = t+1, 3 = t+1 mirrored; SWAP[s] = sample s's partner frame
 SWAP = (2, 3, 0, 1)
 # (quantity, sample of the normal pass, sample of the mirrored pass)
 QUANTITY_SAMPLES = (("flow_f", 0, 1), ("flow_b", 2, 3), ("disp_l1", 0, 1), ("disp_l2", 2, 3))
@@ -47,6 +49,45 @@ def bf16_supported() -> bool:
         return bool(probe()) if probe is not None else False
     except RuntimeError:
         return False
+
+
+def swap_frames(x: torch.Tensor) -> torch.Tensor:
+    """The batch reordered as ``SWAP`` (each sample's partner frame): two contiguous half-batch copies."""
+    return torch.cat([x[2:], x[:2]])
+
+
+class ConvLeakyReLU(nn.Module):
+    """``LeakyReLU(conv(x))`` through oneDNN's fused convolution + activation when torch has it."""
+
+    _fused = getattr(torch.ops.mkldnn, "_convolution_pointwise", None)
+
+    def __init__(self, conv: nn.Conv2d, slope: float) -> None:
+        super().__init__()
+        self.conv = conv
+        self.slope = float(slope)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        c = self.conv
+        if self._fused is not None:
+            return self._fused(
+                x, c.weight, c.bias, c.padding, c.stride, c.dilation, c.groups, "leaky_relu", [self.slope], ""
+            )
+        return F.leaky_relu_(c(x), self.slope)
+
+
+def fuse_conv_leaky_relu(module: nn.Module) -> nn.Module:
+    """Replace every ``Sequential(Conv2d, LeakyReLU)`` below ``module`` (the model's ``conv`` blocks) in place."""
+    for name, child in module.named_children():
+        if (
+            isinstance(child, nn.Sequential)
+            and len(child) == 2
+            and isinstance(child[0], nn.Conv2d)
+            and isinstance(child[1], nn.LeakyReLU)
+        ):
+            setattr(module, name, ConvLeakyReLU(child[0], child[1].negative_slope))
+        else:
+            fuse_conv_leaky_relu(child)
+    return module
 
 
 def cat_channels_last(parts: list[torch.Tensor]) -> torch.Tensor:
@@ -80,7 +121,9 @@ class FlipPostProcess(nn.Module):
     finest first; returns the reference's dict: ``flow_f`` ... lists (normal pass) and ``<name>_pp`` lists.
     """
 
-    def forward(self, estimates: list[tuple[torch.Tensor, torch.Tensor]], sizes: list[tuple[int, int]]) -> dict:
+    def forward(
+        self, estimates: list[tuple[torch.Tensor, torch.Tensor]], sizes: list[tuple[int, int]]
+    ) -> dict:
         outputs: dict[str, list[torch.Tensor]] = {name: [] for name in QUANTITIES}
         outputs.update({f"{name}_pp": [] for name in QUANTITIES})
         for index, (flow, disp) in enumerate(estimates[::-1]):
@@ -114,10 +157,7 @@ class FastTestTimeForward(nn.Module):
         self.precision = precision
         self.dtype = PRECISIONS[precision]
         net = copy.deepcopy(network).eval().requires_grad_(False)
-        for module in net.modules():
-            if isinstance(module, nn.LeakyReLU):
-                module.inplace = True
-        net = net.to(memory_format=torch.channels_last)
+        net = fuse_conv_leaky_relu(net).to(memory_format=torch.channels_last)
         self.pyramid = net.feature_pyramid_extractor.to(self.dtype)
         self.upconvs = net.upconv_layers.to(self.dtype)
         self.decoders = nn.ModuleList(decoder.convs.to(self.dtype) for decoder in net.flow_estimators)
@@ -165,27 +205,25 @@ class FastTestTimeForward(nn.Module):
         images = torch.cat([image_t, torch.flip(image_t, [3]), image_t1, torch.flip(image_t1, [3])])
         images = images.to(self.dtype).contiguous(memory_format=torch.channels_last)
         k = torch.cat([k_t, k_t_flip, k_t1, k_t1_flip])
-        swap = torch.tensor(SWAP)
         pyramid = self.pyramid(images)
-        estimates = []
-        for level in range(NUM_LEVELS):
+        x = pyramid[0]  # level 0: the raw partner features are correlated, nothing is warped
+        feature = self.decoders[0](cat_channels_last([self.cost_volume(x, swap_frames(x)), x]))
+        flow, disp = self._heads(0, feature)
+        disp = torch.sigmoid(disp) * DISP_SCALE
+        estimates = [(flow, disp)]
+        for level in range(1, NUM_LEVELS):
             x = pyramid[level]
-            partner = x.index_select(0, swap)
-            if level == 0:
-                decoder_input = cat_channels_last([self.cost_volume(x, partner), x])
-            else:
-                h, w = int(x.shape[2]), int(x.shape[3])
-                flow, disp = resize_as(flow, h, w), resize_as(disp, h, w)
-                feature = self.upconvs[level - 1](feature)
-                warped = self.warp(partner, flow, disp, k, input_size)
-                parts = [self.cost_volume(x, warped), x, feature, flow.to(self.dtype), disp.to(self.dtype)]
-                decoder_input = cat_channels_last(parts)
-            feature = self.decoders[level](decoder_input)
+            h, w = int(x.shape[2]), int(x.shape[3])
+            flow, disp = resize_as(flow, h, w), resize_as(disp, h, w)
+            feature = self.upconvs[level - 1](feature)
+            warped = self.warp(swap_frames(x), flow, disp, k, input_size)
+            parts = [self.cost_volume(x, warped), x, feature, flow.to(self.dtype), disp.to(self.dtype)]
+            feature = self.decoders[level](cat_channels_last(parts))
             residual, disp = self._heads(level, feature)
-            flow = residual if level == 0 else flow + residual
+            flow = flow + residual
             if level < NUM_LEVELS - 1:
                 disp = torch.sigmoid(disp) * DISP_SCALE
-            else:
+            else:  # the context network refines the flow and replaces the disparity (from the raw logit)
                 context_input = cat_channels_last([feature, flow.to(self.dtype), disp.to(self.dtype)])
                 context = self.context(context_input).float()
                 flow = flow + self.context_flow_head(context)

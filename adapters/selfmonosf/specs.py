@@ -20,7 +20,8 @@ SPECS: list[AdapterSpec] = [
         options={
             "warp_mask_threshold": "0.999; warping validity threshold (1.0 = official rule, thread-count dependent)",
             "backend": "torch; torch or onnx (onnxruntime)",
-            "precision": "fp32; numeric precision",
+            "precision": "fp32; fp32, or bf16 (torch fast forward on AVX512-BF16/AMX CPUs; fp32 geometry)",
+            "forward_impl": "fast; fast (batched, channels-last) or reference (pass by pass) torch forward",
             "threads": "all cores; torch / onnxruntime intra-op threads",
             "onnx_model": "none; a `monosf export-onnx` file for backend=onnx (default: export the checkpoint now)",
         },

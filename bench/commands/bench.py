@@ -30,6 +30,18 @@ def add_arguments(parser) -> None:
     )
     parser.add_argument("--frame", help="frame id in --data (default: the first)")
     parser.add_argument("--no-floor", action="store_true", help="skip the convolution floor measurement")
+    parser.add_argument(
+        "--paired-rounds",
+        type=int,
+        default=10,
+        help="rounds of forward-then-floor timed side by side for a load-robust forward/floor (default 10; 0 = off)",
+    )
+    parser.add_argument(
+        "--clock",
+        choices=("wall", "cpu"),
+        default="wall",
+        help="wall time (default) or process CPU time (contention-robust on a shared host with --threads 1)",
+    )
     parser.add_argument("--json", dest="json_out", metavar="OUT.json", help="write the result here")
 
 
@@ -44,6 +56,8 @@ def _check(args) -> None:
         raise InputError(f"--warmup {args.warmup}: at least one warm-up run is needed")
     if args.stage_runs < 1:
         raise InputError(f"--stage-runs {args.stage_runs}: must be >= 1")
+    if args.paired_rounds < 0:
+        raise InputError(f"--paired-rounds {args.paired_rounds}: must be >= 0")
 
 
 def _summary_line(result: dict) -> str:
@@ -51,6 +65,8 @@ def _summary_line(result: dict) -> str:
     line = f"{name:<20} {result['mode']:<8} median {result['forward_median_s']:.4f} s  IQR {result['forward_iqr_s']:.4f} s"
     if result["forward_over_floor"] is not None:
         line += f"  forward/floor {result['forward_over_floor']:.3f}"
+    if result.get("forward_over_floor_paired") is not None:
+        line += f" (paired {result['forward_over_floor_paired']:.3f})"
     line += f"  peak RSS {result['peak_rss_bytes'] / 2**20:.0f} MiB"
     return line
 
@@ -91,12 +107,20 @@ def run(args) -> int:
     wants_floor = not args.no_floor and any(hasattr(adapter, "benchmark_forward") for adapter in adapters)
     # The floor is measured before and after the adapters and the mean is used, so that a change of machine
     # load during the run (other processes on a shared host) biases forward/floor less; both are kept.
-    floor_before = measure_conv_floor() if wants_floor else None
+    floor_before = measure_conv_floor(clock=args.clock) if wants_floor else None
     results = [
-        benchmark_adapter(adapter, pair, runs=args.runs, warmup=args.warmup, stage_runs=args.stage_runs)
+        benchmark_adapter(
+            adapter,
+            pair,
+            runs=args.runs,
+            warmup=args.warmup,
+            stage_runs=args.stage_runs,
+            paired_rounds=0 if args.no_floor else args.paired_rounds,
+            clock=args.clock,
+        )
         for adapter in adapters
     ]
-    floor_after = measure_conv_floor() if wants_floor else None
+    floor_after = measure_conv_floor(clock=args.clock) if wants_floor else None
     floor_s = 0.5 * (floor_before.total_s + floor_after.total_s) if wants_floor else None
     if wants_floor:
         print(
@@ -121,6 +145,8 @@ def run(args) -> int:
             "runs": args.runs,
             "warmup": args.warmup,
             "stage_runs": args.stage_runs,
+            "paired_rounds": args.paired_rounds,
+            "clock": args.clock,
             "backend": args.backend,
             "precision": args.precision,
             "options": options,
@@ -137,7 +163,14 @@ def run(args) -> int:
         "provenance": environment,
     }
     if len(results) == 1:  # the headline figures of a single-adapter run, also at the top level
-        for key in ("forward_median_s", "forward_iqr_s", "forward_over_floor", "stages_s", "peak_rss_bytes"):
+        for key in (
+            "forward_median_s",
+            "forward_iqr_s",
+            "forward_over_floor",
+            "forward_over_floor_paired",
+            "stages_s",
+            "peak_rss_bytes",
+        ):
             report[key] = results[0][key]
     if args.json_out:
         atomic_write_bytes(args.json_out, (json.dumps(report, indent=2) + "\n").encode())

@@ -13,8 +13,10 @@ per execution. At 256 x 832 the forward holds 152.408 GFLOP.
 
 from __future__ import annotations
 
+import time
 from dataclasses import asdict, dataclass
 
+from bench.host_load import HostLoad, run_quietly
 from bench.timing import time_function
 
 PYRAMID_CHANNELS = (3, 32, 64, 96, 128, 192, 256)
@@ -158,6 +160,8 @@ class ConvFloor:
     runs: int
     warmup: int
     per_conv: tuple[dict, ...]
+    foreign_share: float | None = None  # other processes' share of our cores during the measurement
+    attempts: int = 1
 
     @property
     def gflops_per_s(self) -> float:
@@ -170,36 +174,68 @@ class ConvFloor:
             "gflop_per_s": self.gflops_per_s,
             "runs": self.runs,
             "warmup": self.warmup,
+            "foreign_share": self.foreign_share,
+            "attempts": self.attempts,
             "convolutions": list(self.per_conv),
         }
 
 
 def measure_conv_floor(
-    shapes: list[ConvShape] | None = None, runs: int = 7, warmup: int = 2, clock: str = "wall"
+    shapes: list[ConvShape] | None = None,
+    runs: int = 7,
+    warmup: int = 2,
+    clock: str = "wall",
+    max_foreign: float | None = None,
+    patience_s: float = 300.0,
 ) -> ConvFloor:
     """Time every shape alone (median of ``runs`` after ``warmup``, ``clock`` as in
-    :func:`bench.timing.time_function`) and sum median x count."""
+    :func:`bench.timing.time_function`) and sum median x count.
+
+    With ``max_foreign``, the whole measurement is repeated while other processes used more than that
+    share of our cores during it (:func:`bench.host_load.run_quietly`).
+    """
     shapes = selfmonosf_convolutions() if shapes is None else shapes
-    rows = []
-    total = 0.0
-    for shape in shapes:
-        median = time_convolution(shape, runs=runs, warmup=warmup, clock=clock)
-        total += median * shape.count
-        row = shape.as_dict()
-        row.update(median_s=median, total_s=median * shape.count, gflop_per_s=shape.macs * 2 / median / 1e9)
-        rows.append(row)
-    return ConvFloor(total_s=total, gflop=total_gflop(shapes), runs=runs, warmup=warmup, per_conv=tuple(rows))
+
+    def measure() -> tuple[float, list[dict]]:
+        rows, total = [], 0.0
+        for shape in shapes:
+            median = time_convolution(shape, runs=runs, warmup=warmup, clock=clock)
+            total += median * shape.count
+            row = shape.as_dict()
+            row.update(
+                median_s=median, total_s=median * shape.count, gflop_per_s=shape.macs * 2 / median / 1e9
+            )
+            rows.append(row)
+        return total, rows
+
+    (total, rows), share, attempts = run_quietly(measure, max_foreign, patience_s)
+    return ConvFloor(
+        total_s=total,
+        gflop=total_gflop(shapes),
+        runs=runs,
+        warmup=warmup,
+        per_conv=tuple(rows),
+        foreign_share=share,
+        attempts=attempts,
+    )
 
 
 def paired_floor_ratios(
-    forward, shapes: list[ConvShape] | None = None, rounds: int = 10, clock: str = "wall"
+    forward,
+    shapes: list[ConvShape] | None = None,
+    rounds: int = 10,
+    clock: str = "wall",
+    max_foreign: float | None = None,
+    patience_s: float = 300.0,
 ) -> dict:
     """forward / floor measured side by side: each round times one forward, then every convolution once.
 
     On a shared host the load changes over seconds; a ratio taken within one round (about two forwards
     long) sees nearly the same load in numerator and denominator, so the median of the per-round ratios
     is robust where separately measured medians are not. Each round's floor sums single timings of each
-    shape x count (one warm-up call of everything precedes the first round).
+    shape x count (one warm-up call of everything precedes the first round). With ``max_foreign``, a
+    round during which other processes used more than that share of our cores is discarded and retaken
+    (until ``patience_s``).
     """
     import torch
 
@@ -210,20 +246,31 @@ def paired_floor_ratios(
     shapes = selfmonosf_convolutions() if shapes is None else shapes
     timer = CLOCKS[clock]
     prepared = [(build_convolution(shape), shape.count) for shape in shapes]
-    ratios, forwards, floors = [], [], []
+    ratios, forwards, floors, rejected = [], [], [], 0
+    deadline = time.monotonic() + patience_s
     with torch.no_grad():
         forward()
         for (conv, x), _ in prepared:
             conv(x)
-        for _ in range(rounds):
-            start = timer()
-            forward()
-            forward_s = timer() - start
-            floor_s = 0.0
-            for (conv, x), count in prepared:
+        while len(ratios) < rounds:
+            with HostLoad() as load:
                 start = timer()
-                conv(x)
-                floor_s += (timer() - start) * count
+                forward()
+                forward_s = timer() - start
+                floor_s = 0.0
+                for (conv, x), count in prepared:
+                    start = timer()
+                    conv(x)
+                    floor_s += (timer() - start) * count
+            share = load.foreign_share
+            if (
+                max_foreign is not None
+                and share is not None
+                and share > max_foreign
+                and time.monotonic() < deadline
+            ):
+                rejected += 1
+                continue
             forwards.append(forward_s)
             floors.append(floor_s)
             ratios.append(forward_s / floor_s)
@@ -232,6 +279,7 @@ def paired_floor_ratios(
         "forward_over_floor_paired": stats.median_s,
         "forward_over_floor_paired_iqr": stats.iqr_s,
         "rounds": rounds,
+        "rejected_rounds": rejected,
         "ratios": list(stats.samples_s),
         "forward_s": forwards,
         "floor_s": floors,

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from adapters.base import Adapter, FramePair
 from bench.conv_floor import paired_floor_ratios
+from bench.host_load import run_quietly
 from bench.stage_timing import time_stages
 from bench.timing import measure_peak_rss, time_function
 
@@ -54,11 +55,15 @@ def benchmark_adapter(
     conv_floor_s: float | None = None,
     paired_rounds: int = 0,
     clock: str = "wall",
+    max_foreign: float | None = None,
+    patience_s: float = 300.0,
 ) -> dict:
     """Time ``adapter`` on ``pair``: median / IQR of ``runs`` after ``warmup``, stages, peak RSS.
 
     ``forward_over_floor`` = forward median / ``conv_floor_s`` when both exist (forward mode only);
     ``paired_rounds`` > 0 adds the side-by-side ratio of :func:`bench.conv_floor.paired_floor_ratios`.
+    ``max_foreign`` / ``patience_s``: retake samples during which other processes used the cores
+    (see :func:`bench.timing.time_function`).
     """
     if hasattr(adapter, "benchmark_forward"):
         forward = adapter.benchmark_forward(pair)
@@ -66,20 +71,22 @@ def benchmark_adapter(
     else:
         forward = lambda: adapter.predict(pair)  # noqa: E731
         mode = "predict"
-    stats = time_function(forward, runs=runs, warmup=warmup, clock=clock)
+    quiet = {"max_foreign": max_foreign, "patience_s": patience_s}
+    stats = time_function(forward, runs=runs, warmup=warmup, clock=clock, **quiet)
     memory = measure_peak_rss(forward)
     stages = None
     stage_modules = (
         adapter.benchmark_stages() if mode == "forward" and hasattr(adapter, "benchmark_stages") else {}
     )
+    stage_share = None
     if stage_modules:
-        stages = time_stages(forward, stage_modules, runs=stage_runs, warmup=0)
+        stages, stage_share, _ = run_quietly(
+            lambda: time_stages(forward, stage_modules, runs=stage_runs, warmup=0), **quiet
+        )
     ratio = stats.median_s / conv_floor_s if (mode == "forward" and conv_floor_s) else None
-    paired = (
-        paired_floor_ratios(forward, rounds=paired_rounds, clock=clock)
-        if mode == "forward" and paired_rounds
-        else None
-    )
+    paired = None
+    if mode == "forward" and paired_rounds:
+        paired = paired_floor_ratios(forward, rounds=paired_rounds, clock=clock, **quiet)
     return {
         "adapter": adapter.describe(),
         "mode": mode,
@@ -98,6 +105,9 @@ def benchmark_adapter(
         "forward_over_floor_paired": paired["forward_over_floor_paired"] if paired else None,
         "paired": paired,
         "clock": clock,
+        "rejected_samples": stats.rejected,
+        "foreign_share_max": stats.foreign_share_max,
+        "stages_foreign_share": stage_share,
         "peak_rss_bytes": memory["peak_rss_bytes"],
         "peak_rss_method": memory["method"],
     }

@@ -18,11 +18,12 @@ import resource
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
+from bench.host_load import HostLoad
 from bench.provenance import cpu_flags, environment
 from bench.threads import pin_threads
 
@@ -53,6 +54,8 @@ class TimingStats:
     runs: int
     warmup: int
     samples_s: tuple[float, ...]
+    rejected: int = 0  # samples discarded because other processes used the cores (see time_function)
+    foreign_share_max: float | None = None  # the largest foreign share among the kept samples
 
     def as_dict(self) -> dict:
         data = asdict(self)
@@ -86,13 +89,22 @@ CLOCKS: dict[str, Callable[[], float]] = {"wall": time.perf_counter, "cpu": time
 
 
 def time_function(
-    fn: Callable[[], object], runs: int = 10, warmup: int = 2, clock: str = "wall"
+    fn: Callable[[], object],
+    runs: int = 10,
+    warmup: int = 2,
+    clock: str = "wall",
+    max_foreign: float | None = None,
+    patience_s: float = 300.0,
 ) -> TimingStats:
     """Call ``fn`` ``warmup`` times untimed, then ``runs`` times, each timed with ``clock``.
 
     ``wall`` is ``perf_counter`` (the default and what runtime means); ``cpu`` is the process's CPU time
     (``process_time``, all threads summed), a contention-robust proxy on a shared host when one thread
     is used: other processes then lengthen wall time but not the CPU time this work needs.
+
+    ``max_foreign`` (e.g. 0.05): a sample during which other processes used more than this share of our
+    cores (:class:`bench.host_load.HostLoad`) is discarded and retaken, until ``patience_s`` seconds have
+    passed; after that samples are kept whatever the load (``foreign_share_max`` then shows it).
     """
     if clock not in CLOCKS:
         raise ValueError(f"clock must be one of {', '.join(CLOCKS)}, got {clock!r}")
@@ -103,12 +115,28 @@ def time_function(
         raise ValueError(f"warmup must be >= 0, got {warmup}")
     for _ in range(warmup):
         fn()
-    samples = []
-    for _ in range(runs):
-        start = timer()
-        fn()
-        samples.append(timer() - start)
-    return summarize(samples, warmup=warmup)
+    samples, shares, rejected = [], [], 0
+    deadline = time.monotonic() + patience_s
+    while len(samples) < runs:
+        with HostLoad() as load:
+            start = timer()
+            fn()
+            elapsed = timer() - start
+        share = load.foreign_share
+        if (
+            max_foreign is not None
+            and share is not None
+            and share > max_foreign
+            and time.monotonic() < deadline
+        ):
+            rejected += 1
+            time.sleep(0.2)
+            continue
+        samples.append(elapsed)
+        shares.append(share)
+    stats = summarize(samples, warmup=warmup)
+    known = [share for share in shares if share is not None]
+    return replace(stats, rejected=rejected, foreign_share_max=max(known) if known else None)
 
 
 def pin_compute_threads(threads: int) -> dict:

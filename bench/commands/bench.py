@@ -42,6 +42,19 @@ def add_arguments(parser) -> None:
         default="wall",
         help="wall time (default) or process CPU time (contention-robust on a shared host with --threads 1)",
     )
+    parser.add_argument(
+        "--max-foreign",
+        type=float,
+        metavar="SHARE",
+        help="retake any timing during which other processes used more than SHARE (0-1) of our cores",
+    )
+    parser.add_argument(
+        "--patience",
+        type=float,
+        default=300.0,
+        metavar="SECONDS",
+        help="how long each measurement may wait for a quiet host with --max-foreign (default 300)",
+    )
     parser.add_argument("--json", dest="json_out", metavar="OUT.json", help="write the result here")
 
 
@@ -56,6 +69,8 @@ def _check(args) -> None:
         raise InputError(f"--warmup {args.warmup}: at least one warm-up run is needed")
     if args.stage_runs < 1:
         raise InputError(f"--stage-runs {args.stage_runs}: must be >= 1")
+    if args.max_foreign is not None and not 0.0 <= args.max_foreign <= 1.0:
+        raise InputError(f"--max-foreign {args.max_foreign}: expected a share between 0 and 1")
     if args.paired_rounds < 0:
         raise InputError(f"--paired-rounds {args.paired_rounds}: must be >= 0")
 
@@ -107,7 +122,8 @@ def run(args) -> int:
     wants_floor = not args.no_floor and any(hasattr(adapter, "benchmark_forward") for adapter in adapters)
     # The floor is measured before and after the adapters and the mean is used, so that a change of machine
     # load during the run (other processes on a shared host) biases forward/floor less; both are kept.
-    floor_before = measure_conv_floor(clock=args.clock) if wants_floor else None
+    quiet = {"max_foreign": args.max_foreign, "patience_s": args.patience}
+    floor_before = measure_conv_floor(clock=args.clock, **quiet) if wants_floor else None
     results = [
         benchmark_adapter(
             adapter,
@@ -117,10 +133,11 @@ def run(args) -> int:
             stage_runs=args.stage_runs,
             paired_rounds=0 if args.no_floor else args.paired_rounds,
             clock=args.clock,
+            **quiet,
         )
         for adapter in adapters
     ]
-    floor_after = measure_conv_floor(clock=args.clock) if wants_floor else None
+    floor_after = measure_conv_floor(clock=args.clock, **quiet) if wants_floor else None
     floor_s = 0.5 * (floor_before.total_s + floor_after.total_s) if wants_floor else None
     if wants_floor:
         print(
@@ -147,6 +164,8 @@ def run(args) -> int:
             "stage_runs": args.stage_runs,
             "paired_rounds": args.paired_rounds,
             "clock": args.clock,
+            "max_foreign": args.max_foreign,
+            "patience_s": args.patience,
             "backend": args.backend,
             "precision": args.precision,
             "options": options,

@@ -30,17 +30,23 @@ MAX_DISPARITY = 65535 / DISPARITY_SCALE  # 255.996 px
 MAX_FLOW = (65535 - FLOW_OFFSET) / FLOW_SCALE  # 511.98 px
 
 
-def _decode(path: PathLike) -> np.ndarray:
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{path}: file not found")
-    data = np.fromfile(path, dtype=np.uint8)
+def _decode(source: PathLike | bytes, name: str | None = None) -> tuple[np.ndarray, str]:
+    """Decode a PNG given as a path or as bytes (``name`` labels bytes in messages)."""
+    if isinstance(source, bytes | bytearray):
+        label = name or "<bytes>"
+        data = np.frombuffer(source, dtype=np.uint8)
+    else:
+        path = Path(source)
+        label = name or str(path)
+        if not path.is_file():
+            raise InputError(f"{label}: file not found")
+        data = np.fromfile(path, dtype=np.uint8)
     if data.size == 0:
-        raise InputError(f"{path}: empty file")
+        raise InputError(f"{label}: empty file")
     image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED)
     if image is None:
-        raise InputError(f"{path}: not a readable PNG (corrupt or truncated)")
-    return image
+        raise InputError(f"{label}: not a readable PNG (corrupt or truncated)")
+    return image, label
 
 
 def _describe(image: np.ndarray) -> str:
@@ -49,27 +55,27 @@ def _describe(image: np.ndarray) -> str:
     return f"{bits} {channels}-channel"
 
 
-def read_disparity_raw(path: PathLike) -> np.ndarray:
+def read_disparity_raw(source: PathLike | bytes, name: str | None = None) -> np.ndarray:
     """The uint16 values of a KITTI disparity PNG (H x W); 0 marks an invalid pixel."""
-    image = _decode(path)
+    image, label = _decode(source, name)
     if image.dtype != np.uint16 or image.ndim != 2:
-        raise InputError(f"{path}: {_describe(image)} image, expected a 16-bit single-channel disparity map")
+        raise InputError(f"{label}: {_describe(image)} image, expected a 16-bit single-channel disparity map")
     return image
 
 
-def read_flow_raw(path: PathLike) -> np.ndarray:
+def read_flow_raw(source: PathLike | bytes, name: str | None = None) -> np.ndarray:
     """The uint16 values of a KITTI flow PNG as OpenCV returns them (H x W x 3, channels B=valid, G=v, R=u)."""
-    image = _decode(path)
+    image, label = _decode(source, name)
     if image.dtype != np.uint16 or image.ndim != 3 or image.shape[2] != 3:
-        raise InputError(f"{path}: {_describe(image)} image, expected a 16-bit 3-channel flow map")
+        raise InputError(f"{label}: {_describe(image)} image, expected a 16-bit 3-channel flow map")
     return image
 
 
-def read_obj_map(path: PathLike) -> np.ndarray:
-    """The object map (H x W uint8): 0 = background, > 0 = foreground."""
-    image = _decode(path)
+def read_obj_map(source: PathLike | bytes, name: str | None = None) -> np.ndarray:
+    """The object map (H x W): 0 = background, > 0 = foreground."""
+    image, label = _decode(source, name)
     if image.ndim != 2 or image.dtype not in (np.uint8, np.uint16):
-        raise InputError(f"{path}: {_describe(image)} image, expected a single-channel object map")
+        raise InputError(f"{label}: {_describe(image)} image, expected a single-channel object map")
     return image
 
 

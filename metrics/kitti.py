@@ -1,0 +1,132 @@
+"""KITTI 2015 scene-flow scoring, exactly as the official devkit (``evaluate_scene_flow.cpp``) does it.
+
+Per frame and benchmark the result is 12 **integer counts** (:data:`COUNT_FIELDS`): outliers and pixels
+for background (obj_map == 0), foreground and all GT pixels, each over the hole-filled prediction and
+over the pixels the prediction originally had ("est"). Integer counts add exactly, so shards and frame
+subsets combine without loss; the devkit's published figures pool them over frames in float32, in
+frame order (see :mod:`metrics.devkit_files`).
+
+Benchmarks (devkit names): ``disp_{noc,occ}_0`` (D1: ``disp_0`` vs ``disp_*_0``), ``disp_{noc,occ}_1``
+(D2: ``disp_1`` vs ``disp_*_1``), ``flow_{noc,occ}`` (Fl), ``scene_flow_{noc,occ}`` (SF: a pixel counts
+where all three GT maps are valid and is an outlier if any of D1, D2, Fl is; its "est" subset and
+density follow ``disp_0``'s validity). A benchmark runs only when its prediction folders exist.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from metrics.frame_data import FrameGroundTruth, FramePrediction
+from metrics.interpolation import BackgroundFill
+from metrics.outliers import disparity_outliers, flow_outliers
+
+COUNT_FIELDS = (
+    "err_bg", "px_bg", "err_bg_est", "px_bg_est",
+    "err_fg", "px_fg", "err_fg_est", "px_fg_est",
+    "err_all", "px_all", "err_all_est", "px_all_est",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Benchmark:
+    name: str  # devkit name, used for stats_<name>.txt
+    metric: str  # "D1", "D2", "Fl" or "SF"
+    gt: str  # "noc" or "occ"
+    pred_folders: tuple[str, ...]
+
+
+BENCHMARKS = (
+    Benchmark("disp_noc_0", "D1", "noc", ("disp_0",)),
+    Benchmark("disp_occ_0", "D1", "occ", ("disp_0",)),
+    Benchmark("disp_noc_1", "D2", "noc", ("disp_1",)),
+    Benchmark("disp_occ_1", "D2", "occ", ("disp_1",)),
+    Benchmark("flow_noc", "Fl", "noc", ("flow",)),
+    Benchmark("flow_occ", "Fl", "occ", ("flow",)),
+    Benchmark("scene_flow_noc", "SF", "noc", ("disp_0", "disp_1", "flow")),
+    Benchmark("scene_flow_occ", "SF", "occ", ("disp_0", "disp_1", "flow")),
+)
+BENCHMARK_BY_NAME = {b.name: b for b in BENCHMARKS}
+_GT_OF = {"D1": "disp_{}_0", "D2": "disp_{}_1", "Fl": "flow_{}"}
+_PRED_OF = {"D1": "disp_0", "D2": "disp_1", "Fl": "flow"}
+
+
+def benchmarks_for(pred_folders) -> list[Benchmark]:
+    """The benchmarks the devkit runs for the prediction folders that exist."""
+    present = set(pred_folders)
+    return [b for b in BENCHMARKS if set(b.pred_folders) <= present]
+
+
+def count_outliers(outlier: np.ndarray, foreground: np.ndarray, est: np.ndarray) -> np.ndarray:
+    """The 12 counts (in :data:`COUNT_FIELDS` order) from per-GT-pixel boolean arrays."""
+    fg_est = foreground & est
+    err_fg = outlier & foreground
+    px_all = outlier.size
+    err_all = int(np.count_nonzero(outlier))
+    px_fg = int(np.count_nonzero(foreground))
+    err_fg_n = int(np.count_nonzero(err_fg))
+    px_all_est = int(np.count_nonzero(est))
+    err_all_est = int(np.count_nonzero(outlier & est))
+    px_fg_est = int(np.count_nonzero(fg_est))
+    err_fg_est = int(np.count_nonzero(err_fg & est))
+    return np.array(
+        [
+            err_all - err_fg_n, px_all - px_fg, err_all_est - err_fg_est, px_all_est - px_fg_est,
+            err_fg_n, px_fg, err_fg_est, px_fg_est,
+            err_all, px_all, err_all_est, px_all_est,
+        ],
+        dtype=np.int64,
+    )  # fmt: skip
+
+
+def _evaluate_map(metric: str, gt: FrameGroundTruth, pred: FramePrediction, gt_kind: str):
+    """(outlier per GT pixel, est per GT pixel, GT flat indices) of one D1/D2/Fl benchmark."""
+    sparse = gt.maps[_GT_OF[metric].format(gt_kind)]
+    values, valid = getattr(pred, _PRED_OF[metric])
+    rows, cols = np.divmod(sparse.index, gt.shape[1])
+    filled, filled_valid = BackgroundFill(valid).at(values, rows, cols)
+    est = valid[rows, cols]
+    if metric == "Fl":
+        filled[~filled_valid] = 0.0  # invalid flow reads as (0, 0) in the devkit
+        outlier = flow_outliers(sparse.values, filled)
+    else:
+        filled[~filled_valid] = -1.0  # the devkit's invalid disparity
+        outlier = disparity_outliers(sparse.values, filled)
+    return outlier, est, sparse.index
+
+
+def score_frame(gt: FrameGroundTruth, pred: FramePrediction) -> dict[str, np.ndarray]:
+    """The 12 integer counts of every benchmark the prediction allows, for one frame."""
+    present = [f for f in ("disp_0", "disp_1", "flow") if getattr(pred, f) is not None]
+    wanted = benchmarks_for(present)
+    counts: dict[str, np.ndarray] = {}
+    per_map: dict[tuple[str, str], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+    for bench in wanted:
+        if bench.metric == "SF":
+            continue
+        outlier, est, index = _evaluate_map(bench.metric, gt, pred, bench.gt)
+        per_map[bench.metric, bench.gt] = (outlier, est, index)
+        counts[bench.name] = count_outliers(outlier, gt.foreground(index), est)
+    for bench in wanted:
+        if bench.metric == "SF":
+            counts[bench.name] = _scene_flow_counts(gt, per_map, bench.gt)
+    return counts
+
+
+def _scene_flow_counts(gt: FrameGroundTruth, per_map, gt_kind: str) -> np.ndarray:
+    size = gt.shape[0] * gt.shape[1]
+    all_valid = np.ones(size, dtype=bool)
+    any_outlier = np.zeros(size, dtype=bool)
+    est = None
+    for metric in ("D1", "D2", "Fl"):
+        outlier, est_m, index = per_map[metric, gt_kind]
+        valid = np.zeros(size, dtype=bool)
+        valid[index] = True
+        all_valid &= valid
+        any_outlier[index[outlier]] = True
+        if metric == "D1":
+            est = np.zeros(size, dtype=bool)
+            est[index] = est_m
+    index = np.flatnonzero(all_valid)
+    return count_outliers(any_outlier[index], gt.foreground(index), est[index])

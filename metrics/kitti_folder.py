@@ -1,0 +1,229 @@
+"""Scoring a folder of predictions against KITTI 2015 ground truth: frames in parallel, counts in order.
+
+:func:`score_folder` returns a :class:`FolderScore` holding the per-frame integer counts; every figure
+(devkit-exact pooled stats, the Self-Mono-SF protocol's means, per-frame rates) is derived from them,
+so results of frame shards merge exactly (:meth:`FolderScore.merge`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from collections.abc import Callable, Iterable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from metrics import devkit_files, kitti, selfmonosf_protocol
+from metrics.errors import InputError
+from metrics.frame_data import decode_ground_truth, read_gt_bytes, read_prediction
+from metrics.gt_cache import GroundTruthCache
+from metrics.kitti_layout import GroundTruthFolder, PredictionSource
+
+PROTOCOLS = ("devkit", "selfmonosf")
+
+PROTOCOL_CARDS = {
+    "devkit": {
+        "name": "devkit",
+        "description": "official KITTI 2015 scene-flow devkit (evaluate_scene_flow.cpp), byte-exact",
+        "outlier": "err > 3 px and err/|gt| > 0.05 (float32 ratio vs double 0.05: ties are outliers)",
+        "holes": "interpolateBackground (rows: min of neighbours, ends copied; columns: top/bottom only)",
+        "pooling": "pixel counts summed over frames in float32, frame order",
+        "gt": "noc and occ; bg/fg by obj_map",
+    },
+    "selfmonosf": {
+        "name": "selfmonosf",
+        "description": "Self-Mono-SF's own evaluation (Eval_SceneFlow_KITTI_Train), as the paper's tables",
+        "outlier": "err > 3 px and err/|gt| > 0.05 in float32 (ties are inliers); flow ratio uses |gt| + 1e-8",
+        "holes": "none (dense predictions expected; missing pixels read as 0)",
+        "pooling": "per image outliers / 91875.68 (D1, D2, Fl) or / 91873.4 (SF), mean over images",
+        "gt": "occ only",
+    },
+}
+
+
+@dataclass
+class FolderScore:
+    """Per-frame counts of one scoring run.
+
+    ``counts[name]`` is an (n_frames, k) int64 array: for the devkit protocol ``name`` is a devkit
+    benchmark (``disp_occ_0`` ...) and k = 12 (:data:`metrics.kitti.COUNT_FIELDS`); for the
+    selfmonosf protocol ``name`` is D1/D2/Fl/SF and k = 2 (outliers, GT pixels).
+    """
+
+    protocol: str
+    frame_ids: list[str]
+    counts: dict[str, np.ndarray]
+    has_obj_map: bool = True
+    input_hashes: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def benchmarks(self) -> list[str]:
+        return list(self.counts)
+
+    def devkit_stats(self, benchmark: str) -> np.ndarray:
+        """The seven pooled float32 figures of ``stats_<benchmark>.txt`` (fractions)."""
+        return devkit_files.stats_from_counts(devkit_files.pool_float32(self.counts[benchmark]))
+
+    def metrics(self) -> dict[str, float | None]:
+        """Flat figures in percent (occ GT; noc suffixed ``-noc``); foreground is None without obj_map."""
+        if self.protocol == "selfmonosf":
+            return {f"{m}-all": v for m, v in selfmonosf_protocol.figures(self.counts).items()}
+        out: dict[str, float | None] = {}
+        for name in self.counts:
+            bench = kitti.BENCHMARK_BY_NAME[name]
+            suffix = "" if bench.gt == "occ" else "-noc"
+            values = self.devkit_stats(name)
+            for column, value in zip(devkit_files.STATS_COLUMNS, values, strict=True):
+                key = f"{bench.metric}-{column.replace('_est', '-est')}{suffix}"
+                no_fg = column.startswith("fg") and not self.has_obj_map
+                out[key] = None if no_fg else round(float(value) * 100.0, 6)
+        return out
+
+    def per_frame_rows(self) -> list[dict]:
+        """One dict per frame: every count and rate (percent) of every benchmark."""
+        rows = []
+        for i, frame_id in enumerate(self.frame_ids):
+            row: dict = {"frame": frame_id}
+            for name, counts in self.counts.items():
+                if self.protocol == "selfmonosf":
+                    err, px = (int(v) for v in counts[i])
+                    row[f"{name}-outliers"] = err
+                    row[f"{name}-pixels"] = px
+                    row[f"{name}-all"] = 100.0 * err / max(px, 1)
+                    continue
+                for field_name, value in zip(kitti.COUNT_FIELDS, counts[i], strict=True):
+                    row[f"{name}:{field_name}"] = int(value)
+                figures = devkit_files.stats_from_counts(counts[i])
+                for column, value in zip(devkit_files.STATS_COLUMNS, figures, strict=True):
+                    row[f"{name}:{column}"] = float(value) * 100.0
+            rows.append(row)
+        return rows
+
+    def to_dataframe(self):
+        """:meth:`per_frame_rows` as a pandas DataFrame indexed by frame id."""
+        import pandas as pd
+
+        return pd.DataFrame(self.per_frame_rows()).set_index("frame")
+
+    @staticmethod
+    def merge(parts: Iterable[FolderScore]) -> FolderScore:
+        """Combine scores of disjoint frame sets into the score of their union (frames in id order)."""
+        parts = list(parts)
+        if not parts:
+            raise ValueError("nothing to merge")
+        first = parts[0]
+        for part in parts[1:]:
+            if part.protocol != first.protocol:
+                raise InputError(f"cannot merge protocol {part.protocol!r} with {first.protocol!r}")
+            if sorted(part.counts) != sorted(first.counts):
+                raise InputError("cannot merge results of different benchmarks")
+            if part.has_obj_map != first.has_obj_map:
+                raise InputError("cannot merge results with and without obj_map")
+        seen: dict[str, tuple[int, int]] = {}
+        for p, part in enumerate(parts):
+            for i, frame_id in enumerate(part.frame_ids):
+                if frame_id in seen:
+                    raise InputError(f"frame {frame_id} appears in more than one result")
+                seen[frame_id] = (p, i)
+        order = sorted(seen)
+        counts = {
+            name: np.stack([parts[seen[f][0]].counts[name][seen[f][1]] for f in order])
+            for name in first.counts
+        }
+        hashes: dict[str, str] = {}
+        for part in parts:
+            hashes.update(part.input_hashes)
+        return FolderScore(first.protocol, order, counts, first.has_obj_map, dict(sorted(hashes.items())))
+
+
+@dataclass(frozen=True)
+class _Job:
+    gt: GroundTruthFolder
+    pred: PredictionSource
+    protocol: str
+    cache_dir: str | None
+    frame_hook: Callable | None = None  # called as hook(frame_id, gt, pred) in the worker (error maps)
+
+
+def _score_one(job: _Job, frame_id: str):
+    contents = read_gt_bytes(job.gt, frame_id)
+    gt = None
+    cache = GroundTruthCache(job.cache_dir) if job.cache_dir else None
+    if cache is not None:
+        hashes = {f"{n}/{frame_id}_10.png": hashlib.sha256(d).hexdigest() for n, d in contents.items()}
+        gt = cache.load(hashes)
+    if gt is None:
+        gt = decode_ground_truth(job.gt, frame_id, contents)
+        if cache is not None:
+            cache.store(gt)
+    pred = read_prediction(job.pred, frame_id, gt.shape)
+    if job.protocol == "selfmonosf":
+        counts = selfmonosf_protocol.score_frame(gt, pred)
+    else:
+        counts = kitti.score_frame(gt, pred)
+    if job.frame_hook is not None:
+        job.frame_hook(frame_id, gt, pred)
+    hashes = {f"gt/{k}": v for k, v in gt.file_hashes.items()}
+    hashes.update({f"pred/{k}": v for k, v in pred.file_hashes.items()})
+    return frame_id, counts, hashes
+
+
+def _score_chunk(job: _Job, frame_ids: list[str]):
+    return [_score_one(job, frame_id) for frame_id in frame_ids]
+
+
+def _init_worker() -> None:
+    import cv2
+
+    cv2.setNumThreads(1)
+
+
+def score_folder(
+    gt: GroundTruthFolder,
+    pred: PredictionSource,
+    frame_ids: list[str] | None = None,
+    protocol: str = "devkit",
+    workers: int = 1,
+    gt_cache: str | os.PathLike | None = None,
+    on_frame: Callable[[str], None] | None = None,
+    frame_hook: Callable | None = None,
+) -> FolderScore:
+    """Score ``pred`` against ``gt`` for ``frame_ids`` (default: every GT frame).
+
+    Args:
+        protocol: ``"devkit"`` (default, exact) or ``"selfmonosf"`` (the paper code's arithmetic).
+        workers: processes decoding and scoring frames in parallel; results keep frame order.
+        gt_cache: folder for decoded GT (see :mod:`metrics.gt_cache`).
+        on_frame: called with each frame id as its result arrives (progress display).
+        frame_hook: called in the worker with ``(frame_id, gt, pred)`` after scoring (error maps).
+    """
+    if protocol not in PROTOCOLS:
+        raise InputError(f"unknown protocol {protocol!r} (choose from {', '.join(PROTOCOLS)})")
+    frame_ids = list(gt.frame_ids if frame_ids is None else frame_ids)
+    if not frame_ids:
+        raise InputError(f"{gt.root}: no frames selected")
+    pred.check_complete(frame_ids)
+    job = _Job(gt, pred, protocol, str(gt_cache) if gt_cache else None, frame_hook)
+    results = []
+    if workers <= 1 or len(frame_ids) == 1:
+        for frame_id in frame_ids:
+            results.append(_score_one(job, frame_id))
+            if on_frame:
+                on_frame(frame_id)
+    else:
+        size = max(1, min(8, len(frame_ids) // (workers * 4)))
+        chunks = [frame_ids[i : i + size] for i in range(0, len(frame_ids), size)]
+        with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker) as pool:
+            for chunk_results in pool.map(_score_chunk, [job] * len(chunks), chunks):
+                for item in chunk_results:
+                    results.append(item)
+                    if on_frame:
+                        on_frame(item[0])
+    names = list(results[0][1])
+    counts = {name: np.stack([r[1][name] for r in results]) for name in names}
+    hashes: dict[str, str] = {}
+    for _, _, frame_hashes in results:
+        hashes.update(frame_hashes)
+    return FolderScore(protocol, frame_ids, counts, gt.has_obj_map, dict(sorted(hashes.items())))

@@ -39,12 +39,40 @@ class FrameGroundTruth:
 
 
 @dataclass
-class FramePrediction:
-    """Dense prediction maps of one frame; absent folders are None."""
+class PredictionMap:
+    """One prediction map as stored: raw uint16 PNG values and validity.
 
-    disp_0: tuple[np.ndarray, np.ndarray] | None = None  # (values, valid)
-    disp_1: tuple[np.ndarray, np.ndarray] | None = None
-    flow: tuple[np.ndarray, np.ndarray] | None = None  # (H x W x 2 values, valid)
+    ``raw`` is H x W for disparity and H x W x 2 (u, v as stored, i.e. R and G) for flow. Decoding
+    (``/256``, ``(x - 32768) / 64``) is exact and monotonic, so hole filling can run on raw values and
+    only the pixels that are scored get converted.
+    """
+
+    raw: np.ndarray
+    valid: np.ndarray
+    is_flow: bool
+
+    def decode(self, raw: np.ndarray) -> np.ndarray:
+        """Raw values (any shape) -> float32 disparity px or flow px."""
+        if self.is_flow:
+            return (raw.astype(np.float32) - np.float32(kitti_png.FLOW_OFFSET)) / np.float32(
+                kitti_png.FLOW_SCALE
+            )
+        return raw.astype(np.float32) / np.float32(kitti_png.DISPARITY_SCALE)
+
+    def dense(self) -> np.ndarray:
+        """The whole map in px; invalid pixels are 0 (flow) / 0 (disparity)."""
+        values = self.decode(self.raw)
+        values[~self.valid] = 0.0
+        return values
+
+
+@dataclass
+class FramePrediction:
+    """Prediction maps of one frame; absent folders are None."""
+
+    disp_0: PredictionMap | None = None
+    disp_1: PredictionMap | None = None
+    flow: PredictionMap | None = None
     file_hashes: dict[str, str] = field(default_factory=dict)
 
 
@@ -123,10 +151,10 @@ def read_prediction(source: PredictionSource, frame_id: str, shape: tuple[int, i
         prediction.file_hashes[f"{folder}/{frame_id}_10.png"] = _hash(data)
         if folder == "flow":
             raw = kitti_png.read_flow_raw(data, label)
-            maps = kitti_png.flow_from_raw(raw)
+            maps = PredictionMap(np.ascontiguousarray(raw[..., 2:0:-1]), raw[..., 0] > 0, is_flow=True)
         else:
             raw = kitti_png.read_disparity_raw(data, label)
-            maps = kitti_png.disparity_from_raw(raw)
+            maps = PredictionMap(raw, raw > 0, is_flow=False)
         if raw.shape[:2] != shape:
             raise InputError(
                 f"{label}: size {_size(raw.shape)} differs from the ground truth ({_size(shape)})"

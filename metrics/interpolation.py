@@ -20,28 +20,29 @@ import numpy as np
 class BackgroundFill:
     """The hole-filling plan of one validity mask, answering for any set of pixels.
 
-    Built once per prediction map (O(H x W)); :meth:`at` then costs O(number of query pixels).
+    The left / right valid neighbour of a query pixel is found by binary search in the sorted flat
+    indices of the valid pixels, so the cost grows with the number of query pixels, not the image.
     """
 
     def __init__(self, valid: np.ndarray) -> None:
         if valid.ndim != 2:
             raise ValueError(f"valid must be H x W, got shape {valid.shape}")
         self.valid = valid
-        height, width = valid.shape
-        self.width = width
-        row_has_valid = valid.any(axis=1)
+        self._planned = False
+
+    def _plan(self) -> None:
+        # Deferred: a dense prediction never needs it.
+        self._planned = True
+        height, width = self.valid.shape
+        row_has_valid = self.valid.any(axis=1)
         nonempty = np.flatnonzero(row_has_valid)
         self.empty = nonempty.size == 0
         if self.empty:
             return
-        first, last = nonempty[0], nonempty[-1]
-        rows = np.arange(height)
         # Step 2: rows above the first / below the last non-empty row take that row.
-        self.src_row = np.clip(rows, first, last)
+        self.src_row = np.clip(np.arange(height), nonempty[0], nonempty[-1])
         self.row_filled = row_has_valid[self.src_row]
-        col_index = np.arange(width, dtype=np.int32)
-        self.left = np.maximum.accumulate(np.where(valid, col_index, -1), axis=1)
-        self.right = np.minimum.accumulate(np.where(valid, col_index, width)[:, ::-1], axis=1)[:, ::-1]
+        self.valid_index = np.flatnonzero(self.valid)
 
     def at(self, values: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Filled values and validity at pixels ``(rows[i], cols[i])``.
@@ -57,24 +58,32 @@ class BackgroundFill:
         if values.shape[:2] != self.valid.shape:
             raise ValueError(f"values {values.shape} and valid {self.valid.shape} differ in size")
         out = values[rows, cols]
+        if not self._planned:
+            self._plan()
         if self.empty:
             return out, np.zeros(rows.shape, dtype=bool)
+        width = self.valid.shape[1]
         filled = self.row_filled[rows]
         r = self.src_row[rows[filled]]
         c = cols[filled]
-        left = self.left[r, c]
-        right = self.right[r, c]
-        has_left = left >= 0
-        has_right = right < self.width
-        left_value = values[r, np.maximum(left, 0)]
-        right_value = values[r, np.minimum(right, self.width - 1)]
-        shape = (-1,) + (1,) * (values.ndim - 2)
-        both = (has_left & has_right).reshape(shape)
-        only_left = (has_left & ~has_right).reshape(shape)
-        # A pixel that is itself valid has left == right == its own column, so min() returns its value.
-        out[filled] = np.where(
-            both, np.minimum(left_value, right_value), np.where(only_left, left_value, right_value)
+        flat = r * width + c
+        vi = self.valid_index
+        pos = np.searchsorted(vi, flat)  # vi[pos - 1] < flat <= vi[pos]
+        is_valid = (pos < vi.size) & (vi[np.minimum(pos, vi.size - 1)] == flat)
+        left = vi[np.maximum(pos - 1, 0)]
+        right = vi[np.minimum(pos + is_valid, vi.size - 1)]
+        has_left = (pos > 0) & (left // width == r)
+        has_right = (pos + is_valid < vi.size) & (right // width == r)
+        flat_values = values.reshape(self.valid.size, -1)
+        left_value = flat_values[left]
+        right_value = flat_values[right]
+        fill = np.where(
+            (has_left & has_right)[:, None],
+            np.minimum(left_value, right_value),
+            np.where((has_left & ~has_right)[:, None], left_value, right_value),
         )
+        fill[is_valid] = flat_values[flat[is_valid]]
+        out[filled] = fill.reshape((-1,) + values.shape[2:])
         return out, filled
 
 

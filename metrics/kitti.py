@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from metrics.frame_data import FrameGroundTruth, FramePrediction
+from metrics.frame_data import FrameGroundTruth, FramePrediction, PredictionMap
 from metrics.interpolation import BackgroundFill
 from metrics.outliers import disparity_outliers, flow_outliers
 
@@ -80,32 +80,43 @@ def count_outliers(outlier: np.ndarray, foreground: np.ndarray, est: np.ndarray)
     )  # fmt: skip
 
 
-def _evaluate_map(metric: str, gt: FrameGroundTruth, pred: FramePrediction, gt_kind: str):
+def _evaluate_map(metric: str, gt: FrameGroundTruth, pred: PredictionMap, fill: BackgroundFill, gt_kind: str):
     """(outlier per GT pixel, est per GT pixel, GT flat indices) of one D1/D2/Fl benchmark."""
     sparse = gt.maps[_GT_OF[metric].format(gt_kind)]
-    values, valid = getattr(pred, _PRED_OF[metric])
-    rows, cols = np.divmod(sparse.index, gt.shape[1])
-    filled, filled_valid = BackgroundFill(valid).at(values, rows, cols)
-    est = valid[rows, cols]
-    if metric == "Fl":
+    index = sparse.index
+    channels = 2 if pred.is_flow else 1
+    est = pred.valid.reshape(-1)[index]
+    gathered = pred.raw.reshape(-1, channels)[index]
+    filled_valid = est.copy()
+    holes = np.flatnonzero(~est)
+    if holes.size:  # only pixels the prediction lacks need the devkit's hole filling
+        rows, cols = np.divmod(index[holes], gt.shape[1])
+        values, ok = fill.at(pred.raw, rows, cols)
+        gathered[holes] = values.reshape(-1, channels)
+        filled_valid[holes] = ok
+    filled = pred.decode(gathered)
+    if pred.is_flow:
         filled[~filled_valid] = 0.0  # invalid flow reads as (0, 0) in the devkit
         outlier = flow_outliers(sparse.values, filled)
     else:
+        filled = filled[:, 0]
         filled[~filled_valid] = -1.0  # the devkit's invalid disparity
         outlier = disparity_outliers(sparse.values, filled)
-    return outlier, est, sparse.index
+    return outlier, est, index
 
 
 def score_frame(gt: FrameGroundTruth, pred: FramePrediction) -> dict[str, np.ndarray]:
     """The 12 integer counts of every benchmark the prediction allows, for one frame."""
     present = [f for f in ("disp_0", "disp_1", "flow") if getattr(pred, f) is not None]
     wanted = benchmarks_for(present)
+    fills = {folder: BackgroundFill(getattr(pred, folder).valid) for folder in present}
     counts: dict[str, np.ndarray] = {}
     per_map: dict[tuple[str, str], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
     for bench in wanted:
         if bench.metric == "SF":
             continue
-        outlier, est, index = _evaluate_map(bench.metric, gt, pred, bench.gt)
+        folder = _PRED_OF[bench.metric]
+        outlier, est, index = _evaluate_map(bench.metric, gt, getattr(pred, folder), fills[folder], bench.gt)
         per_map[bench.metric, bench.gt] = (outlier, est, index)
         counts[bench.name] = count_outliers(outlier, gt.foreground(index), est)
     for bench in wanted:

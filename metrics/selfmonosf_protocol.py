@@ -39,13 +39,14 @@ def score_frame(gt: FrameGroundTruth, pred: FramePrediction) -> dict[str, np.nda
         if metric == "SF":
             continue
         sparse = gt.maps[_GT[metric]]
-        values = getattr(pred, _PRED[metric])[0]
+        prediction = getattr(pred, _PRED[metric])
+        channels = 2 if prediction.is_flow else 1
+        est = prediction.decode(prediction.raw.reshape(-1, channels)[sparse.index])
+        est[~prediction.valid.reshape(-1)[sparse.index]] = 0.0  # a missing pixel reads as 0
         if metric == "Fl":
-            est = values.reshape(-1, 2)[sparse.index]
             outlier = flow_outliers(sparse.values, est, tie_is_outlier=False, magnitude_eps=1e-8)
         else:
-            est = values.reshape(-1)[sparse.index]
-            outlier = disparity_outliers(sparse.values, est, tie_is_outlier=False)
+            outlier = disparity_outliers(sparse.values, est[:, 0], tie_is_outlier=False)
         counts[metric] = np.array([np.count_nonzero(outlier), outlier.size], dtype=np.int64)
         valid = np.zeros(size, dtype=bool)
         valid[sparse.index] = True

@@ -54,7 +54,8 @@ class ErrorMapWriter:
         ):
             if getattr(pred, folder) is None:
                 continue
-            values, valid = getattr(pred, folder)
+            prediction = getattr(pred, folder)
+            values, valid = prediction.dense(), prediction.valid
             filled, filled_valid = interpolate_background(values, valid)
             filled[~filled_valid] = -1.0
             image = error_maps.disparity_error_image(filled, dense(noc)[0], dense(occ)[0])
@@ -65,7 +66,7 @@ class ErrorMapWriter:
                 error_maps.disparity_colour(shown, float(dense(occ)[0].max()) or None),
             )
         if pred.flow is not None:
-            values, valid = pred.flow
+            values, valid = pred.flow.dense(), pred.flow.valid
             filled, filled_valid = interpolate_background(values, valid)
             filled[~filled_valid] = 0.0
             gt_noc, valid_noc = dense("flow_noc", 2)

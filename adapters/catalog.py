@@ -14,3 +14,7 @@ BUILTIN: list[AdapterSpec] = [
         options={"path": "required; the prediction folder"},
     ),
 ]
+
+from adapters.reported.specs import SPECS as _REPORTED  # noqa: E402
+
+BUILTIN += _REPORTED

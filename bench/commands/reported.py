@@ -1,0 +1,53 @@
+"""``monosf reported``: dump the published-results registry (every number in the paper's tables)."""
+
+from __future__ import annotations
+
+NAME = "reported"
+HELP = "print the numbers published in Hur & Roth 2020 (Tables 1-7, supplementary) as CSV or JSON"
+
+# The brief's columns first; dataset, group, settings and flags tell apart cells such as Table 7's
+# Fl-all on train and on test, and mark parenthesised values.
+OUTPUT_COLUMNS = ("table", "row", "method", "metric", "value", "unit", "source", "dataset", "group", "settings", "flags")
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--table", help="one table: 1-7, table4, supp_grid or supp_decoder_split (default: all)")
+    parser.add_argument("--method", help="one method slug, as in the adapter name reported:<slug>")
+    parser.add_argument("--format", choices=("csv", "json"), default="csv")
+
+
+def _csv_fields(record: dict) -> list[str]:
+    fields = []
+    for column in OUTPUT_COLUMNS:
+        value = record[column]
+        if column == "settings":
+            value = ";".join(f"{key}={item}" for key, item in value.items())
+        elif column == "flags":
+            value = ";".join(value)
+        elif column == "value":
+            value = record["printed"]
+        fields.append(str(value))
+    return fields
+
+
+def run(args) -> int:
+    import csv
+    import json
+    import sys
+
+    from adapters.reported.published import published_values
+    from metrics.errors import InputError
+
+    values = published_values(table=args.table, method=args.method)
+    if not values:
+        raise InputError(f"no published numbers for method {args.method!r} in the selected table(s)")
+    records = [value.as_dict() for value in values]
+    if args.format == "json":
+        json.dump(records, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+        return 0
+    writer = csv.writer(sys.stdout, lineterminator="\n")
+    writer.writerow(OUTPUT_COLUMNS)
+    for record in records:
+        writer.writerow(_csv_fields(record))
+    return 0

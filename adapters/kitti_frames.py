@@ -48,7 +48,9 @@ def load_pair(data_dir: str | os.PathLike, frame_id: str, right: bool = False) -
     left_t = read_rgb(root / "image_2" / f"{frame_id}_10.png")
     left_t1 = read_rgb(root / "image_2" / f"{frame_id}_11.png")
     if left_t.shape != left_t1.shape:
-        raise InputError(f"{root / 'image_2' / f'{frame_id}_11.png'}: size {left_t1.shape[:2]} differs from frame t")
+        raise InputError(
+            f"{root / 'image_2' / f'{frame_id}_11.png'}: size {left_t1.shape[:2]} differs from frame t"
+        )
     calib_file = root / "calib_cam_to_cam" / f"{frame_id}.txt"
     k = calib.intrinsics(calib_file) if calib_file.is_file() else None
     right_t = right_t1 = None

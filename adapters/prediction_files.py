@@ -18,7 +18,9 @@ from metrics import kitti_png
 FORMATS = ("kitti-png", "npz")
 
 
-def write_prediction(out_dir: str | os.PathLike, frame_id: str, prediction: Prediction, fmt: str) -> list[Path]:
+def write_prediction(
+    out_dir: str | os.PathLike, frame_id: str, prediction: Prediction, fmt: str
+) -> list[Path]:
     """Write one frame's arrays; returns the files written."""
     out_dir = Path(out_dir)
     written = []

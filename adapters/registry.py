@@ -105,7 +105,11 @@ def get_spec(name: str) -> AdapterSpec:
     if name in specs:
         return specs[name]
     close = difflib.get_close_matches(name, specs, n=3, cutoff=0.5)
-    hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else "; `monosf adapters` lists them"
+    hint = (
+        f"; did you mean {' or '.join(repr(c) for c in close)}?"
+        if close
+        else "; `monosf adapters` lists them"
+    )
     raise InputError(f"unknown adapter {name!r}{hint}")
 
 

@@ -34,7 +34,19 @@ from importlib import resources
 from metrics.errors import InputError
 
 CSV_NAME = "published.csv"
-COLUMNS = ("table", "row", "method", "metric", "value", "unit", "source", "dataset", "group", "settings", "flags")
+COLUMNS = (
+    "table",
+    "row",
+    "method",
+    "metric",
+    "value",
+    "unit",
+    "source",
+    "dataset",
+    "group",
+    "settings",
+    "flags",
+)
 TABLES = (
     "table1",
     "table2",
@@ -131,7 +143,9 @@ def _parse_flags(text: str, where: str) -> tuple[str, ...]:
     flags = tuple(flag for flag in text.split(";") if flag)
     for flag in flags:
         if flag not in KNOWN_FLAGS and not flag.startswith("repeats="):
-            raise InputError(f"{where}: unknown flag {flag!r} (known: {', '.join(KNOWN_FLAGS)}, repeats=<row>)")
+            raise InputError(
+                f"{where}: unknown flag {flag!r} (known: {', '.join(KNOWN_FLAGS)}, repeats=<row>)"
+            )
     return flags
 
 

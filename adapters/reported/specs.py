@@ -26,7 +26,10 @@ def _task(metric_names: set[str]) -> str:
     return "depth" if has_depth else "flow"
 
 
-_TABLE_NAMES = {"supp_grid": "the supplementary hyper-parameter grid", "supp_decoder_split": "the supplementary decoder-split table"}
+_TABLE_NAMES = {
+    "supp_grid": "the supplementary hyper-parameter grid",
+    "supp_decoder_split": "the supplementary decoder-split table",
+}
 
 
 def _table_list(tables: list[str]) -> str:

@@ -18,7 +18,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--frames", help="frame numbers to run, e.g. 0-99,150 (default: all)")
     parser.add_argument("--threads", type=int, default=None, help="compute threads (default: all cores)")
     parser.add_argument("--backend", choices=("torch", "onnx"), help="model backend, if the adapter has one")
-    parser.add_argument("--precision", choices=("fp32", "bf16"), help="model precision, if the adapter has one")
+    parser.add_argument(
+        "--precision", choices=("fp32", "bf16"), help="model precision, if the adapter has one"
+    )
 
 
 def run(args) -> int:

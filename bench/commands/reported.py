@@ -7,11 +7,25 @@ HELP = "print the numbers published in Hur & Roth 2020 (Tables 1-7, supplementar
 
 # The brief's columns first; dataset, group, settings and flags tell apart cells such as Table 7's
 # Fl-all on train and on test, and mark parenthesised values.
-OUTPUT_COLUMNS = ("table", "row", "method", "metric", "value", "unit", "source", "dataset", "group", "settings", "flags")
+OUTPUT_COLUMNS = (
+    "table",
+    "row",
+    "method",
+    "metric",
+    "value",
+    "unit",
+    "source",
+    "dataset",
+    "group",
+    "settings",
+    "flags",
+)
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--table", help="one table: 1-7, table4, supp_grid or supp_decoder_split (default: all)")
+    parser.add_argument(
+        "--table", help="one table: 1-7, table4, supp_grid or supp_decoder_split (default: all)"
+    )
     parser.add_argument("--method", help="one method slug, as in the adapter name reported:<slug>")
     parser.add_argument("--format", choices=("csv", "json"), default="csv")
 

@@ -48,11 +48,12 @@ Every problem raises :class:`~metrics.errors.InputError` naming the file and the
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
+
+import tomllib
 
 from metrics.errors import InputError
 
@@ -70,9 +71,30 @@ PROTOCOLS = {
 BOLD_SCOPES = ("table", "group", "none")
 REPORTED_PREFIX = "reported:"
 
-_TOP_KEYS = {"id", "title", "paper_label", "bold", "group_header", "group_labels", "settings", "columns", "rows"}
+_TOP_KEYS = {
+    "id",
+    "title",
+    "paper_label",
+    "bold",
+    "group_header",
+    "group_labels",
+    "settings",
+    "columns",
+    "rows",
+}
 _SETTING_KEYS = {"key", "header", "header_tex"}
-_COLUMN_KEYS = {"id", "metric", "header", "header_tex", "run", "data", "header_group", "decimals", "delta", "bold"}
+_COLUMN_KEYS = {
+    "id",
+    "metric",
+    "header",
+    "header_tex",
+    "run",
+    "data",
+    "header_group",
+    "decimals",
+    "delta",
+    "bold",
+}
 _ROW_KEYS = {"id", "label", "group", "data", "settings", "adapter", "runs"}
 _RUN_KEYS = {"adapter", "checkpoint", "protocol", "data", "options", "unreleased"}
 
@@ -217,7 +239,9 @@ def _parse_run(name: str, table: Any, row_data: str | None, where: str) -> Run:
     checkpoint = _optional(table, "checkpoint", where, str, None)
     unreleased = _optional(table, "unreleased", where, str, None)
     if (checkpoint is None) == (unreleased is None):
-        raise InputError(f"{where}: give exactly one of 'checkpoint' (archive file name) or 'unreleased' (why)")
+        raise InputError(
+            f"{where}: give exactly one of 'checkpoint' (archive file name) or 'unreleased' (why)"
+        )
     data = _optional(table, "data", where, str, row_data)
     if data is None:
         raise InputError(f"{where}: missing key 'data' (and the row has none)")
@@ -250,7 +274,9 @@ def _parse_row(table: Any, index: int, where: str) -> Row:
         if adapter is None or not adapter.startswith(REPORTED_PREFIX):
             raise InputError(f"{where}: a row without runs needs adapter = 'reported:<method>'")
         if data is None:
-            raise InputError(f"{where}: a reported-only row needs 'data' (where the paper's numbers come from)")
+            raise InputError(
+                f"{where}: a reported-only row needs 'data' (where the paper's numbers come from)"
+            )
     return Row(
         id=row_id,
         label=_require(table, "label", where),
@@ -317,7 +343,9 @@ def parse_experiment(data: dict, path: str) -> Experiment:
     bold = _optional(data, "bold", path, str, "table")
     if bold not in BOLD_SCOPES:
         raise InputError(f"{path}: bold {bold!r} is not one of {', '.join(BOLD_SCOPES)}")
-    settings = tuple(_parse_setting(t, i, path) for i, t in enumerate(_optional(data, "settings", path, list, [])))
+    settings = tuple(
+        _parse_setting(t, i, path) for i, t in enumerate(_optional(data, "settings", path, list, []))
+    )
     columns = tuple(_parse_column(t, i, path) for i, t in enumerate(_require(data, "columns", path, list)))
     rows = tuple(_parse_row(t, i, path) for i, t in enumerate(_require(data, "rows", path, list)))
     if not columns or not rows:
@@ -346,7 +374,9 @@ def _check_cells(experiment: Experiment) -> None:
     run_names = {name for row in experiment.rows for name in row.runs}
     for column in experiment.columns:
         if column.run is not None and column.run not in run_names:
-            raise InputError(f"{experiment.path}: column {column.id!r} names run {column.run!r}, which no row has")
+            raise InputError(
+                f"{experiment.path}: column {column.id!r} names run {column.run!r}, which no row has"
+            )
     for row in experiment.rows:
         for setting in experiment.settings:
             if setting.key not in row.settings:
@@ -380,8 +410,12 @@ def load_experiment_file(path: str | Path) -> Experiment:
 
 def builtin_ids() -> list[str]:
     """The ids of the experiment files shipped in this folder, in the paper's order."""
-    stems = sorted(p.name[: -len(".toml")] for p in resources.files(__name__).iterdir() if p.name.endswith(".toml"))
-    tables = sorted((s for s in stems if s.startswith("table")), key=lambda s: int(s[5:]) if s[5:].isdigit() else 99)
+    stems = sorted(
+        p.name[: -len(".toml")] for p in resources.files(__name__).iterdir() if p.name.endswith(".toml")
+    )
+    tables = sorted(
+        (s for s in stems if s.startswith("table")), key=lambda s: int(s[5:]) if s[5:].isdigit() else 99
+    )
     return tables + [s for s in stems if not s.startswith("table")]
 
 
@@ -395,7 +429,9 @@ def load_experiment(name: str) -> Experiment:
         return experiment
     if name.endswith(".toml") or Path(name).exists():
         return load_experiment_file(name)
-    raise InputError(f"unknown experiment {name!r} (shipped: {', '.join(builtin_ids())}; or give a .toml path)")
+    raise InputError(
+        f"unknown experiment {name!r} (shipped: {', '.join(builtin_ids())}; or give a .toml path)"
+    )
 
 
 def load_all() -> list[Experiment]:

@@ -1,0 +1,47 @@
+"""``monosf tables``: render the paper's tables as Markdown and/or booktabs LaTeX, with measured
+results beside the reported ones when a results folder is given (layout: :mod:`reports.results_folder`)."""
+
+from __future__ import annotations
+
+NAME = "tables"
+HELP = "render the paper's tables (reported values, plus measured and delta columns from --results) as md/tex"
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument(
+        "--results", metavar="DIR", help="RESULTS/<table>/<row>/<run>/metrics.json (default: none)"
+    )
+    parser.add_argument(
+        "--table", default="all", help="1-7, table4, supp_grid, supp_decoder_split, a .toml, or all"
+    )
+    parser.add_argument("--format", choices=("md", "tex", "both"), default="md")
+    parser.add_argument(
+        "--out", metavar="DIR", help="write <table>.md / <table>.tex here (atomically) instead of printing"
+    )
+
+
+def run(args) -> int:
+    import sys
+
+    from bench.atomic import atomic_output_dir
+    from bench.experiments import load_all, load_experiment
+    from reports.results_folder import load_results
+    from reports.tables import build_table, to_latex, to_markdown
+
+    experiments = load_all() if args.table == "all" else [load_experiment(args.table)]
+    rendered: list[tuple[str, str]] = []  # (file name, text)
+    for experiment in experiments:
+        measured = load_results(args.results, experiment) if args.results else {}
+        model = build_table(experiment, measured)
+        if args.format in ("md", "both"):
+            rendered.append((f"{experiment.id}.md", to_markdown(model)))
+        if args.format in ("tex", "both"):
+            rendered.append((f"{experiment.id}.tex", to_latex(model)))
+    if args.out is None:
+        sys.stdout.write("\n".join(text for _, text in rendered))
+        return 0
+    with atomic_output_dir(args.out) as staging:
+        for name, text in rendered:
+            (staging / name).write_text(text, encoding="utf-8")
+    print(f"wrote {len(rendered)} file(s) to {args.out}")
+    return 0

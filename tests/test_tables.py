@@ -231,3 +231,22 @@ def test_latex_compiles(mini, tmp_path):
     )  # fmt: skip
     assert completed.returncode == 0, completed.stdout[-2000:]
     assert (tmp_path / "tables.pdf").stat().st_size > 0
+
+
+def test_bold_rule_reproduces_the_papers_bold_cells():
+    # The paper's own bold marks (registry flag "bold") against the renderer's rule on all 380 cells.
+    # It differs only where the paper bolds nothing: Table 4's semi-supervised section and Table 7's
+    # stereo train F1-all (Lee et al. is the best of two there).
+    deviations = set()
+    for experiment in load_all():
+        model = build_table(experiment)
+        for (row, column), cell in model.cells.items():
+            if cell.reported is not None and ("bold" in cell.reported.flags) != cell.reported_bold:
+                deviations.add((experiment.id, row, column))
+    assert deviations == {
+        ("table4", "mono-sf", "D1-all"),
+        ("table4", "mono-sf", "D2-all"),
+        ("table4", "mono-sf", "Fl-all"),
+        ("table4", "mono-sf", "SF-all"),
+        ("table7", "lee", "train-Fl-all"),
+    }

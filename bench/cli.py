@@ -41,6 +41,9 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as error:
         print(f"monosf {args.command}: error: {error}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # e.g. `monosf reported | head`
+        sys.stderr.close()
+        return 0
     except KeyboardInterrupt:
         print(f"monosf {args.command}: interrupted", file=sys.stderr)
         return 130

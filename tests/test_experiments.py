@@ -127,7 +127,11 @@ def test_minimal_file_loads(tmp_path):
         ('protocol = "selfmonosf"', 'protocol = "eyeball"', "protocol 'eyeball' is not one of"),
         ('data = "kitti-2015-train"', 'data = "kitti-2012"', "data 'kitti-2012' is not one of"),
         ('header = "D1-all"', 'header = "D1-all"\ncolour = "red"', "unknown key 'colour'"),
-        ('checkpoint = "full_model_kitti/checkpoint_kitti_split.ckpt"', "", "exactly one of 'checkpoint'"),
+        (
+            'checkpoint = "full_model_kitti/checkpoint_kitti_split.ckpt"',
+            'checkpoint = "full_model_kitti/checkpoint_kitti_split.ckpt"\nunreleased = "why"',
+            "not both",
+        ),
         ('adapter = "selfmonosf"', 'adapter = "reported:epc"', "cannot be a run"),
         ('metric = "D1-all"', "metric = 3", "key 'metric' must be str"),
         ('id = "a"', 'id = "a"\nadapter = "reported:epc"', "either 'adapter'"),

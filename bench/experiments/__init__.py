@@ -238,10 +238,9 @@ def _parse_run(name: str, table: Any, row_data: str | None, where: str) -> Run:
         raise InputError(f"{where}: adapter {adapter!r} holds published numbers only and cannot be a run")
     checkpoint = _optional(table, "checkpoint", where, str, None)
     unreleased = _optional(table, "unreleased", where, str, None)
-    if (checkpoint is None) == (unreleased is None):
-        raise InputError(
-            f"{where}: give exactly one of 'checkpoint' (archive file name) or 'unreleased' (why)"
-        )
+    if checkpoint is not None and unreleased is not None:
+        raise InputError(f"{where}: give 'checkpoint' (archive file name) or 'unreleased' (why), not both")
+    # Neither: the adapter needs no weights (baselines, existing prediction folders).
     data = _optional(table, "data", where, str, row_data)
     if data is None:
         raise InputError(f"{where}: missing key 'data' (and the row has none)")

@@ -1,0 +1,74 @@
+"""``monosf run``: evaluate the runnable rows of a paper table (or any experiment file)."""
+
+from __future__ import annotations
+
+NAME = "run"
+HELP = "run every row of an experiment that has data and weights here; cache, resume, shard"
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument(
+        "experiment", metavar="TABLE_OR_FILE", help="e.g. table4, or a path to an experiment .toml"
+    )
+    parser.add_argument("--data-root", help="folder holding the datasets (e.g. data_scene_flow/training)")
+    parser.add_argument(
+        "--data",
+        action="append",
+        metavar="NAME=DIR",
+        help="dataset folder override, e.g. kitti-2015-train=DIR",
+    )
+    parser.add_argument("--checkpoint-dir", help="folder with the official checkpoints (archive layout)")
+    parser.add_argument("--results", default="results", help="results folder (default: results/)")
+    parser.add_argument("--cache", help="cache folder (default: RESULTS/.cache)")
+    parser.add_argument("--threads", type=int, default=2, help="compute threads (default 2)")
+    parser.add_argument("--frames", help="restrict to these frame numbers, e.g. 0-19")
+    parser.add_argument("--shard", metavar="I/N", help="evaluate block I of N of the frames")
+    parser.add_argument(
+        "--merge-shards", action="store_true", help="merge finished shard results instead of running"
+    )
+
+
+def run(args) -> int:
+    from pathlib import Path
+
+    from bench.experiments import load_experiment
+    from bench.frames import parse_shard
+    from bench.runner import Runner, RunnerConfig, merge_shards
+    from bench.threads import pin_threads
+    from metrics.errors import InputError
+
+    experiment = load_experiment(args.experiment)
+    results = Path(args.results)
+    if args.merge_shards:
+        for path in merge_shards(results, experiment):
+            print(f"merged {path}")
+        return 0
+    datasets = {}
+    for item in args.data or []:
+        name, sep, folder = item.partition("=")
+        if not sep:
+            raise InputError(f"--data {item!r}: expected NAME=DIR")
+        datasets[name] = Path(folder).resolve()
+    pin_threads(args.threads)
+    config = RunnerConfig(
+        data_root=Path(args.data_root).resolve() if args.data_root else None,
+        checkpoint_dir=Path(args.checkpoint_dir).resolve() if args.checkpoint_dir else None,
+        results_dir=results,
+        cache_dir=Path(args.cache) if args.cache else results / ".cache",
+        threads=args.threads,
+        shard=parse_shard(args.shard),
+        frames=args.frames,
+        datasets=datasets,
+    )
+    statuses = Runner(config).run_experiment(experiment)
+    width = max(len(f"{s.row}/{s.run}") for s in statuses)
+    for s in statuses:
+        detail = s.reason or s.result
+        runtime = f"  {s.seconds_per_frame:.3f} s/frame" if s.seconds_per_frame else ""
+        print(f"{f'{s.row}/{s.run}'.ljust(width)}  {s.state:7s}  {detail}{runtime}")
+    ran = sum(s.state in ("done", "cached") for s in statuses)
+    print(
+        f"{experiment.id}: {ran} run(s) measured, {len(statuses) - ran} not runnable here; `monosf tables "
+        f"--results {results} --table {experiment.id}` renders them"
+    )
+    return 0

@@ -1,0 +1,356 @@
+"""The runner: evaluate every runnable row of an experiment definition and file the results.
+
+For each run of each row (:mod:`bench.experiments`) it resolves the checkpoint (under
+``--checkpoint-dir``, by the official archive name) and the dataset (under ``--data-root``), then
+
+1. predicts every frame with the adapter into a **prediction cache** entry keyed by
+   (adapter, options, checkpoint sha256, package version); a frame already there is reused only while
+   the sha256 of its input images and calibration is unchanged, so an interrupted run resumes and
+   frame subsets or shards share the entry;
+2. scores the cached predictions with the run's protocol through the same commands a user runs
+   (``monosf score`` / ``monosf score-depth``), into a **result cache** entry keyed by the prediction
+   key, the protocol, the GT files' hashes and the frame list;
+3. copies the result to ``RESULTS/<experiment>/<row>/<run>/`` (what ``monosf tables`` reads) with the
+   measured runtime (median seconds per frame of ``adapter.predict``) added as the ``runtime`` metric.
+
+Changed weights change the checkpoint hash and so every key: a stale entry can never be served.
+Rows that cannot run (published numbers only, unreleased or missing weights, missing data) are listed
+with the reason in ``RESULTS/<experiment>/.run_status.json``.
+With ``shard=(i, n)`` only block i of n of the frames is evaluated and results go to
+``RESULTS/.shards/<experiment>/<row>/<run>/<i>-of-<n>/``; :func:`merge_shards` combines them exactly.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import statistics
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from bench import __version__
+from bench.atomic import atomic_output_dir
+from bench.experiments import Experiment, Row, Run
+from bench.frames import shard_frames
+from bench.progress import ProgressBar
+from bench.provenance import digest_of_hashes, sha256_file
+from metrics.errors import InputError
+
+SCENE_FLOW_PROTOCOLS = ("devkit", "selfmonosf")
+DEPTH_PROTOCOLS = ("kitti-2015", "eigen-selfmonosf", "eigen")
+CACHE_FORMAT = "1"
+
+# Where a dataset may sit under --data-root (first match wins), for the datasets the runner can score.
+DATASET_LAYOUTS = {
+    "kitti-2015-train": ("data_scene_flow/training", "kitti-2015-train", "training", "."),
+}
+
+
+@dataclass
+class RunStatus:
+    experiment: str
+    row: str
+    run: str
+    adapter: str
+    state: str  # "done", "cached", "skipped"
+    reason: str = ""
+    result: str = ""
+    seconds_per_frame: float | None = None
+
+
+@dataclass
+class RunnerConfig:
+    data_root: Path | None
+    checkpoint_dir: Path | None
+    results_dir: Path
+    cache_dir: Path
+    threads: int = 2
+    shard: tuple[int, int] | None = None
+    frames: str | None = None
+    datasets: dict[str, Path] = field(default_factory=dict)  # explicit dataset -> folder overrides
+
+
+def _is_kitti_training(path: Path) -> bool:
+    return (path / "image_2").is_dir() and (path / "disp_occ_0").is_dir()
+
+
+def resolve_dataset(name: str, config: RunnerConfig) -> tuple[Path | None, str]:
+    """(folder, "") or (None, why not)."""
+    if name in config.datasets:
+        path = config.datasets[name]
+        return (path, "") if _is_kitti_training(path) else (None, f"{path}: not a KITTI training folder")
+    if name not in DATASET_LAYOUTS:
+        return None, f"dataset {name!r} is not runnable here (the runner scores kitti-2015-train)"
+    if config.data_root is None:
+        return None, "no --data-root given"
+    for layout in DATASET_LAYOUTS[name]:
+        path = (config.data_root / layout).resolve()
+        if _is_kitti_training(path):
+            return path, ""
+    return None, f"{name} not found under {config.data_root}"
+
+
+def resolve_checkpoint(run: Run, config: RunnerConfig) -> tuple[Path | None, str]:
+    """(checkpoint file or None, why the run cannot go ahead or "")."""
+    from adapters import registry
+
+    if run.unreleased:
+        return None, f"weights never published: {run.unreleased}"
+    if run.checkpoint is None:
+        needed = registry.get_spec(run.adapter).needs_checkpoint
+        return None, "no checkpoint named" if needed else ""
+    if config.checkpoint_dir is None:
+        return None, f"no --checkpoint-dir given (needs {run.checkpoint})"
+    path = config.checkpoint_dir / run.checkpoint
+    if not path.is_file():
+        return None, f"checkpoint {run.checkpoint} not found in {config.checkpoint_dir}"
+    return path, ""
+
+
+def _digest(payload: dict) -> str:
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+
+
+def _frame_input_digest(data: Path, frame_id: str) -> str:
+    """sha256 standing for everything an adapter reads for one frame (images of both cameras, calibration)."""
+    files = {}
+    for rel in (
+        f"image_2/{frame_id}_10.png",
+        f"image_2/{frame_id}_11.png",
+        f"image_3/{frame_id}_10.png",
+        f"image_3/{frame_id}_11.png",
+        f"calib_cam_to_cam/{frame_id}.txt",
+    ):
+        if (data / rel).is_file():
+            files[rel] = sha256_file(data / rel)
+    return digest_of_hashes(files)
+
+
+def _gt_hashes(data: Path, frame_ids: list[str]) -> dict[str, str]:
+    from metrics.kitti_layout import open_ground_truth
+
+    gt = open_ground_truth(data)
+    return {str(p.relative_to(data)): sha256_file(p) for p in gt.files(frame_ids)}
+
+
+class Runner:
+    def __init__(self, config: RunnerConfig) -> None:
+        self.config = config
+        self.statuses: list[RunStatus] = []
+
+    # -- planning ---------------------------------------------------------------------------------
+    def plan(self, experiment: Experiment) -> list[tuple[Row, Run, Path | None, Path | None, str]]:
+        """Every run of the experiment with its checkpoint, data and the reason it cannot run (or "")."""
+        planned = []
+        for row in experiment.rows:
+            for run in row.runs.values():
+                checkpoint, why_not = resolve_checkpoint(run, self.config)
+                data, data_why = resolve_dataset(run.data, self.config)
+                if not why_not and data_why:
+                    why_not = data_why
+                if not why_not and run.protocol not in SCENE_FLOW_PROTOCOLS + DEPTH_PROTOCOLS:
+                    why_not = f"protocol {run.protocol!r} has no scorer"
+                planned.append((row, run, checkpoint, data, why_not))
+        return planned
+
+    # -- execution --------------------------------------------------------------------------------
+    def run_experiment(self, experiment: Experiment) -> list[RunStatus]:
+        statuses = []
+        for row in experiment.rows:
+            if not row.runs:
+                statuses.append(
+                    RunStatus(
+                        experiment.id, row.id, "-", row.adapter or "", "skipped", "published numbers only"
+                    )
+                )
+        for row, run, checkpoint, data, why_not in self.plan(experiment):
+            if why_not:
+                statuses.append(RunStatus(experiment.id, row.id, run.name, run.adapter, "skipped", why_not))
+                continue
+            statuses.append(self._execute(experiment, row, run, checkpoint, data))
+        if self.config.shard is None:
+            status_dir = self.config.results_dir / experiment.id
+            status_dir.mkdir(parents=True, exist_ok=True)
+            (status_dir / ".run_status.json").write_text(
+                json.dumps([s.__dict__ for s in statuses], indent=1) + "\n"
+            )
+        self.statuses += statuses
+        return statuses
+
+    def _frames(self, data: Path) -> list[str]:
+        from adapters.kitti_frames import list_frames
+        from bench.frames import parse_frame_spec
+
+        frames = parse_frame_spec(self.config.frames, list_frames(data))
+        return shard_frames(frames, self.config.shard)
+
+    def _result_dir(self, experiment: Experiment, row: Row, run: Run) -> Path:
+        if self.config.shard is None:
+            return self.config.results_dir / experiment.id / row.id / run.name
+        i, n = self.config.shard
+        return self.config.results_dir / ".shards" / experiment.id / row.id / run.name / f"{i}-of-{n}"
+
+    def _execute(
+        self, experiment: Experiment, row: Row, run: Run, checkpoint: Path | None, data: Path
+    ) -> RunStatus:
+        frames = self._frames(data)
+        checkpoint_sha = sha256_file(checkpoint) if checkpoint is not None else None
+        # One prediction entry per (adapter, options, weights, version); each frame in it is reused only
+        # while the hash of its input files is unchanged, so frame subsets and shards share the entry.
+        prediction_key = _digest(
+            {
+                "cache_format": CACHE_FORMAT,
+                "package": __version__,
+                "adapter": run.adapter,
+                "options": run.options,
+                "checkpoint_sha256": checkpoint_sha,
+            }
+        )
+        inputs = {frame_id: _frame_input_digest(data, frame_id) for frame_id in frames}
+        result_key = _digest(
+            {
+                "prediction": prediction_key,
+                "inputs": inputs,
+                "protocol": run.protocol,
+                "gt": digest_of_hashes(_gt_hashes(data, frames)),
+                "frames": frames,
+            }
+        )
+        label = f"{experiment.id}/{row.id}/{run.name}"
+        cached_result = self.config.cache_dir / "results" / result_key
+        state = "cached"
+        if not (cached_result / "score" / "metrics.json").is_file():
+            state = "done"
+            predictions = self._predict(run, checkpoint, checkpoint_sha, data, inputs, prediction_key, label)
+            with atomic_output_dir(cached_result) as staging:
+                self._score(run, data, predictions, frames, staging / "score")
+                timing = json.loads((predictions / "timing.json").read_text())
+                per_frame = [timing[f] for f in frames if f in timing]
+                runtime = statistics.median(per_frame[1:] or per_frame) if per_frame else None
+                document = json.loads((staging / "score" / "metrics.json").read_text())
+                document["metrics"]["runtime"] = runtime
+                document["provenance"].update(
+                    {
+                        "adapter": run.adapter,
+                        "options": run.options,
+                        "checkpoint": run.checkpoint,
+                        "checkpoint_sha256": checkpoint_sha,
+                        "prediction_cache_key": prediction_key,
+                        "result_cache_key": result_key,
+                        "threads": self.config.threads,
+                        "adapter_description": json.loads((predictions / "adapter.json").read_text()),
+                    }
+                )
+                (staging / "score" / "metrics.json").write_text(json.dumps(document, indent=1) + "\n")
+        destination = self._result_dir(experiment, row, run)
+        with atomic_output_dir(destination) as staging:
+            shutil.copytree(cached_result / "score", staging, dirs_exist_ok=True)
+        runtime = json.loads((destination / "metrics.json").read_text())["metrics"].get("runtime")
+        return RunStatus(experiment.id, row.id, run.name, run.adapter, state, "", str(destination), runtime)
+
+    def _predict(
+        self,
+        run: Run,
+        checkpoint: Path | None,
+        checkpoint_sha: str | None,
+        data: Path,
+        inputs: dict[str, str],
+        key: str,
+        label: str,
+    ) -> Path:
+        """Fill the prediction cache entry ``key`` for the frames of ``inputs`` (frame id -> input digest),
+        predicting only frames that are missing or whose inputs changed; returns the entry's folder."""
+        from adapters import registry
+        from adapters.kitti_frames import load_pair
+        from adapters.prediction_files import write_prediction
+
+        entry = self.config.cache_dir / "predictions" / key
+        entry.mkdir(parents=True, exist_ok=True)
+        timing_path = entry / "timing.json"
+        timing = json.loads(timing_path.read_text()) if timing_path.is_file() else {}
+        inputs_path = entry / "inputs.json"
+        done_inputs = json.loads(inputs_path.read_text()) if inputs_path.is_file() else {}
+        todo = [
+            f
+            for f, digest in inputs.items()
+            if not (entry / f"{f}_10.npz").is_file() or done_inputs.get(f) != digest
+        ]
+        if not todo:
+            return entry
+        options = dict(run.options)
+        spec = registry.get_spec(run.adapter)
+        if "threads" in spec.options:
+            options.setdefault("threads", self.config.threads)
+        adapter = registry.create(run.adapter, checkpoint=str(checkpoint) if checkpoint else None, **options)
+        (entry / "adapter.json").write_text(
+            json.dumps({**adapter.describe(), "checkpoint_sha256": checkpoint_sha}, indent=1, default=str)
+            + "\n"
+        )
+        bar = ProgressBar(len(todo), label=f"predict {label}")
+        for frame_id in todo:
+            pair = load_pair(data, frame_id, right=adapter.needs_right_images)
+            start = time.perf_counter()
+            prediction = adapter.predict(pair)
+            timing[frame_id] = time.perf_counter() - start
+            write_prediction(entry, frame_id, prediction, "kitti-png")
+            # The npz is written last and atomically: its presence marks the frame as complete.
+            partial = entry / f".{frame_id}_10.partial"
+            write_prediction(partial, frame_id, prediction, "npz")
+            (partial / f"{frame_id}_10.npz").rename(entry / f"{frame_id}_10.npz")
+            shutil.rmtree(partial)
+            done_inputs[frame_id] = inputs[frame_id]
+            timing_path.write_text(json.dumps(timing, indent=1) + "\n")
+            inputs_path.write_text(json.dumps(done_inputs, indent=1) + "\n")
+            bar.update()
+        bar.close()
+        return entry
+
+    def _score(self, run: Run, data: Path, predictions: Path, frames: list[str], out: Path) -> None:
+        import tempfile
+
+        from bench.cli import main
+
+        frame_spec = ",".join(str(int(f)) for f in frames)
+        if run.protocol in SCENE_FLOW_PROTOCOLS:
+            args = ["score", str(data), str(predictions), "--out", str(out), "--protocol", run.protocol]
+            code = main(
+                [*args, "--frames", frame_spec, "--quiet", "--workers", str(max(1, self.config.threads))]
+            )
+        else:
+            with tempfile.TemporaryDirectory(prefix="monosf-depth-") as tmp:
+                for frame_id in frames:  # exactly this run's frames, whatever else the cache holds
+                    (Path(tmp) / f"{frame_id}_10.npz").symlink_to(predictions / f"{frame_id}_10.npz")
+                code = main(["score-depth", str(data), tmp, "--protocol", run.protocol, "--out", str(out)])
+        if code != 0:
+            raise InputError(f"scoring {run.adapter} with {run.protocol} failed (exit {code})")
+
+
+def merge_shards(results_dir: Path, experiment: Experiment) -> list[str]:
+    """Merge ``RESULTS/.shards/<experiment>/<row>/<run>/*`` into ``RESULTS/<experiment>/<row>/<run>/``."""
+    from bench.cli import main
+
+    merged = []
+    root = results_dir / ".shards" / experiment.id
+    if not root.is_dir():
+        raise InputError(f"{root}: no shard results to merge")
+    for run_dir in sorted(p for p in root.glob("*/*") if p.is_dir()):
+        shards = sorted(p for p in run_dir.iterdir() if p.is_dir())
+        counts = {p.name.split("-of-")[1] for p in shards}
+        if len(counts) != 1 or len(shards) != int(next(iter(counts))):
+            raise InputError(f"{run_dir}: incomplete shard set ({', '.join(p.name for p in shards)})")
+        destination = results_dir / experiment.id / run_dir.parent.name / run_dir.name
+        if main(["merge", *map(str, shards), "--out", str(destination), "--quiet"]) != 0:
+            raise InputError(f"{run_dir}: merging failed")
+        shard_documents = [json.loads((p / "metrics.json").read_text()) for p in shards]
+        runtimes = [d["metrics"].get("runtime") for d in shard_documents]
+        runtimes = [r for r in runtimes if r is not None]
+        document = json.loads((destination / "metrics.json").read_text())
+        document["metrics"]["runtime"] = statistics.median(runtimes) if runtimes else None
+        for key, value in shard_documents[0]["provenance"].items():
+            if key not in document["provenance"] and key != "result_cache_key":
+                document["provenance"][key] = value
+        (destination / "metrics.json").write_text(json.dumps(document, indent=1) + "\n")
+        merged.append(str(destination))
+    return merged

@@ -24,8 +24,9 @@ MODEL_ADAPTERS = {
 
 
 def test_shipped_experiments_in_paper_order():
-    assert builtin_ids() == [f"table{n}" for n in range(1, 8)] + ["supp_decoder_split", "supp_grid"]
+    assert builtin_ids() == [f"table{n}" for n in range(1, 8)] + ["supp_grid", "supp_decoder_split"]
     assert load_experiment("4").id == "table4"
+    assert load_experiment("8").id == "supp_grid" and load_experiment("9").id == "supp_decoder_split"
 
 
 def test_registry_rows_and_experiment_rows_are_the_same():

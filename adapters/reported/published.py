@@ -197,11 +197,16 @@ def load_published() -> tuple[PublishedValue, ...]:
     return tuple(parse_published(text, CSV_NAME))
 
 
+# The supplementary tables continue the paper's numbering.
+TABLE_NUMBERS = {str(n): f"table{n}" for n in range(1, 8)} | {"8": "supp_grid", "9": "supp_decoder_split"}
+
+
 def normalise_table_id(table: str) -> str:
-    """``"4"`` or ``"table4"`` -> ``"table4"``; supplementary ids as they are. Unknown ids raise InputError."""
-    candidate = f"table{table}" if table.isdigit() else table
+    """``"4"`` or ``"table4"`` -> ``"table4"``, ``"8"`` -> ``"supp_grid"``, ``"9"`` -> ``"supp_decoder_split"``;
+    unknown ids raise InputError."""
+    candidate = TABLE_NUMBERS.get(table, table)
     if candidate not in TABLES:
-        raise InputError(f"unknown table {table!r} (known: 1-7, {', '.join(TABLES)})")
+        raise InputError(f"unknown table {table!r} (known: 1-9, {', '.join(TABLES)})")
     return candidate
 
 

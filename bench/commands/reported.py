@@ -24,7 +24,8 @@ OUTPUT_COLUMNS = (
 
 def add_arguments(parser) -> None:
     parser.add_argument(
-        "--table", help="one table: 1-7, table4, supp_grid or supp_decoder_split (default: all)"
+        "--table",
+        help="one table: 1-9 (8, 9 = supplementary), table4, supp_grid or supp_decoder_split (default: all)",
     )
     parser.add_argument("--method", help="one method slug, as in the adapter name reported:<slug>")
     parser.add_argument("--format", choices=("csv", "json"), default="csv")

@@ -12,7 +12,9 @@ def add_arguments(parser) -> None:
         "--results", metavar="DIR", help="RESULTS/<table>/<row>/<run>/metrics.json (default: none)"
     )
     parser.add_argument(
-        "--table", default="all", help="1-7, table4, supp_grid, supp_decoder_split, a .toml, or all"
+        "--table",
+        default="all",
+        help="1-9 (8, 9 = supplementary), table4, supp_grid, supp_decoder_split, a .toml, or all",
     )
     parser.add_argument("--format", choices=("md", "tex", "both"), default="md")
     parser.add_argument(

@@ -55,6 +55,7 @@ from typing import Any
 
 import tomllib
 
+from adapters.reported.published import TABLE_NUMBERS, TABLES
 from metrics.errors import InputError
 
 DATASETS = {
@@ -410,18 +411,15 @@ def load_experiment_file(path: str | Path) -> Experiment:
 
 def builtin_ids() -> list[str]:
     """The ids of the experiment files shipped in this folder, in the paper's order."""
-    stems = sorted(
-        p.name[: -len(".toml")] for p in resources.files(__name__).iterdir() if p.name.endswith(".toml")
-    )
-    tables = sorted(
-        (s for s in stems if s.startswith("table")), key=lambda s: int(s[5:]) if s[5:].isdigit() else 99
-    )
-    return tables + [s for s in stems if not s.startswith("table")]
+    stems = [p.name[: -len(".toml")] for p in resources.files(__name__).iterdir() if p.name.endswith(".toml")]
+    order = {table: index for index, table in enumerate(TABLES)}
+    return sorted(stems, key=lambda stem: (order.get(stem, len(order)), stem))
 
 
 def load_experiment(name: str) -> Experiment:
-    """A shipped experiment by id (``table4``, ``4``, ``supp_grid``) or an experiment file path."""
-    candidate = f"table{name}" if name.isdigit() else name
+    """A shipped experiment by id (``table4``, ``supp_grid``), paper number (``4``; ``8``, ``9`` for the
+    supplementary tables) or an experiment file path."""
+    candidate = TABLE_NUMBERS.get(name, name)
     if candidate in builtin_ids():
         resource = resources.files(__name__).joinpath(f"{candidate}.toml")
         with resources.as_file(resource) as path:

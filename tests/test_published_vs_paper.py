@@ -82,3 +82,45 @@ def test_registry_matches_latex_cell_by_cell(paper_tables, experiment):
             assert ("stereo-training" in value.flags) == stereo_mark, key
             checked += 1
     assert checked == len(registry)
+
+
+def _carried(cells_by_row: list[list[str]], position: int, pattern: str) -> list[str | None]:
+    """Values of a label column that \\multirow prints once per block, carried down the block."""
+    values, current = [], None
+    for cells in cells_by_row:
+        found = re.search(pattern, cells[position])
+        current = found.group(1) if found else current
+        values.append(current)
+    return values
+
+
+def test_grid_settings_match_latex(paper_tables):
+    experiment = next(e for e in load_all() if e.id == "supp_grid")
+    rows = paper_tables[experiment.paper_label]
+    number = r"\\tablenum(?:\[[^\]]*\])?\{([\d.]+)\}"
+    smoothness, points = _carried(rows, 0, number), _carried(rows, 1, number)
+    for row, sm, pt in zip(experiment.rows, smoothness, points, strict=True):
+        assert row.settings == {"lambda_sf_sm": sm, "lambda_sf_pt": pt}, row.id
+    for value in load_published():
+        if value.table == "supp_grid":
+            assert dict(value.settings) == experiment.row(value.row).settings
+
+
+@pytest.mark.parametrize("table", ["table6", "table7"])
+def test_row_groups_match_latex_multirow_labels(paper_tables, table):
+    experiment = next(e for e in load_all() if e.id == table)
+    rows = paper_tables[experiment.paper_label]
+    labels = _carried(rows, 0, r"\\rotatebox\[origin=c\]\{90\}\{(\w+)\}")
+    assert [experiment.group_labels[row.group] for row in experiment.rows] == labels
+
+
+@pytest.mark.parametrize(
+    ("table", "marks"), [("table1", ("augmentation", "camconv")), ("table2", ("occlusion", "3d_points"))]
+)
+def test_checkmark_settings_match_latex(paper_tables, table, marks):
+    experiment = next(e for e in load_all() if e.id == table)
+    for row, cells in zip(experiment.rows, paper_tables[experiment.paper_label], strict=True):
+        expected = {key: "yes" if "\\cmark" in cells[i] else "no" for i, key in enumerate(marks)}
+        if "Basic" in cells[0]:  # Table 2's first row spans both setting columns with its name
+            expected = {key: "no" for key in marks}
+        assert row.settings == expected, row.id

@@ -160,3 +160,12 @@ def test_fixture_fails_on_regression_and_passes_otherwise(monosf_check, scored):
         monosf_check(scored["bad"], scored["good"])
     with pytest.raises(pytest.fail.Exception, match="no metric could be judged"):
         monosf_check({"metrics": {"x": 1.0}}, {"x": 1.0})
+
+
+def test_different_frames_warn_but_are_compared(scored, tmp_path, capsys):
+    document = json.loads(scored["good"].read_text())
+    document["frames"] = ["000001"]
+    other = tmp_path / "other_frames.json"
+    other.write_text(json.dumps(document))
+    assert main(["check", str(other), "--baseline", str(scored["good"])]) == 0
+    assert "cover different frames" in capsys.readouterr().out

@@ -250,3 +250,23 @@ def test_bold_rule_reproduces_the_papers_bold_cells():
         ("table4", "mono-sf", "SF-all"),
         ("table7", "lee", "train-Fl-all"),
     }
+
+
+def test_renders_a_real_score_result(tmp_path, capsys):
+    # A metrics.json exactly as `monosf score` writes it, placed where the runner puts Table 3's single-decoder run.
+    from bench.example_data import write_example
+
+    gt, pred = write_example(tmp_path / "data", n_frames=2, height=40, width=120, seed=5)
+    run_dir = tmp_path / "results" / "table3" / "single-decoder" / "sceneflow"
+    assert (
+        main(["score", str(gt), str(pred), "--out", str(run_dir), "--protocol", "selfmonosf", "--quiet"]) == 0
+    )
+    metrics = json.loads((run_dir / "metrics.json").read_text())["metrics"]
+    assert main(["tables", "--results", str(tmp_path / "results"), "--table", "3"]) == 0
+    out = capsys.readouterr().out
+    row = _md_rows(out)["Scene flow w/ a single decoder"]
+    assert row[0].strip("*") == f"{metrics['D1-all']:.2f}" and row[1].strip("*") == "31.25"
+    assert row[2] == f"{metrics['D1-all'] - 31.25:+.2f}"
+    assert "protocol selfmonosf (description: Self-Mono-SF's own evaluation" in out
+    assert "Environment: monosf-bench" in out
+    assert "Not measured (no result): depth-only, flow-only, separate-decoders." in out

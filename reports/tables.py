@@ -100,11 +100,17 @@ def build_table(
             measured_bold = reported_bold = False
             if column.bold and experiment.bold != "none" and direction(column.metric) is not None:
                 pairs = [raw[(r.id, column.id)] for r in scope]
-                best_measured = best(column.metric, [m for m, p in pairs if m is not None and _competes(p)])
+                # measured values compete as displayed, so values that print the same are bold together
+                shown = decimals_of(column)
+                best_measured = best(
+                    column.metric, [round(m, shown) for m, p in pairs if m is not None and _competes(p)]
+                )
                 best_reported = best(
                     column.metric, [p.value for _, p in pairs if p is not None and p.comparable]
                 )
-                measured_bold = value is not None and _competes(reported) and value == best_measured
+                measured_bold = (
+                    value is not None and _competes(reported) and round(value, shown) == best_measured
+                )
                 reported_bold = (
                     reported is not None and reported.comparable and reported.value == best_reported
                 )

@@ -270,3 +270,17 @@ def test_renders_a_real_score_result(tmp_path, capsys):
     assert "protocol selfmonosf (description: Self-Mono-SF's own evaluation" in out
     assert "Environment: monosf-bench" in out
     assert "Not measured (no result): depth-only, flow-only, separate-decoders." in out
+
+
+def test_measured_values_that_print_alike_are_bold_together(tmp_path):
+    path = tmp_path / "table4.toml"
+    path.write_text(EXPERIMENT.replace('bold = "group"', 'bold = "table"'))
+    experiment = load_experiment_file(path)
+    results = tmp_path / "results"
+    _write_result(results, "table4", "ours", "main", {"D1-all": 12.501})
+    _write_result(results, "table4", "alone", "main", {"D1-all": 12.504})
+    model = build_table(
+        experiment, load_results(results, experiment), tuple(parse_published(PUBLISHED, "m.csv"))
+    )
+    rows = _md_rows(to_markdown(model))
+    assert rows["Ours"][0] == rows["Alone"][0] == "**12.50**"

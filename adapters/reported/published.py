@@ -121,8 +121,8 @@ class PublishedValue:
 
 
 def method_slug(method: str) -> str:
-    """The adapter-name form of a method name: lower case, ``+`` -> ``p``, other runs of
-    non-alphanumerics -> ``-`` (``"EPC++"`` -> ``"epc-pp"``, ``"Liu et al."`` -> ``"liu-et-al"``)."""
+    """The adapter-name form of a method name: lower case, ``++`` -> ``-pp``, ``+`` -> ``-plus-``, other
+    runs of non-alphanumerics -> ``-`` (``"EPC++"`` -> ``"epc-pp"``, ``"Liu et al."`` -> ``"liu-et-al"``)."""
     text = method.lower().replace("++", "-pp").replace("+", "-plus-")
     return re.sub(r"[^a-z0-9]+", "-", text).strip("-")
 
@@ -222,7 +222,9 @@ def published_values(table: str | None = None, method: str | None = None) -> lis
 
 
 def published_for(*, method: str, checkpoint: str | None = None) -> list[PublishedValue]:
-    """What a ``reported:<slug>`` adapter stands for: that method's published numbers (it cannot predict)."""
+    """What a ``reported:<slug>`` adapter stands for: that method's published numbers. It is the specs'
+    factory in name only (``registry.create`` refuses kind "reported"); ``checkpoint`` is accepted and
+    ignored to keep the factory signature."""
     values = published_values(method=method)
     if not values:
         raise InputError(f"no published numbers for method {method!r}")

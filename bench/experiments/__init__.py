@@ -48,12 +48,11 @@ Every problem raises :class:`~metrics.errors.InputError` naming the file and the
 
 from __future__ import annotations
 
+import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
-
-import tomllib
 
 from adapters.reported.published import TABLE_NUMBERS, TABLES
 from metrics.errors import InputError

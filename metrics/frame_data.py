@@ -161,3 +161,29 @@ def read_prediction(source: PredictionSource, frame_id: str, shape: tuple[int, i
             )
         setattr(prediction, folder, maps)
     return prediction
+
+
+def ground_truth_from_folder(root, frame_id: str) -> FrameGroundTruth:
+    """One frame of a KITTI training folder, decoded (API convenience; the scorer batches this)."""
+    from metrics.kitti_layout import open_ground_truth
+
+    gt = open_ground_truth(root)
+    if frame_id not in gt.frame_ids:
+        raise InputError(f"{gt.root}: no frame {frame_id}")
+    return decode_ground_truth(gt, frame_id, read_gt_bytes(gt, frame_id))
+
+
+def prediction_from_arrays(
+    disp_0: np.ndarray | None = None, disp_1: np.ndarray | None = None, flow: np.ndarray | None = None
+) -> FramePrediction:
+    """A prediction from float arrays (px; NaN = no estimate), quantised exactly as its KITTI PNGs would be,
+    so scoring the arrays equals scoring the submission files."""
+    prediction = FramePrediction()
+    for name, values in (("disp_0", disp_0), ("disp_1", disp_1)):
+        if values is not None:
+            raw = kitti_png.encode_disparity(values, name=name)
+            setattr(prediction, name, PredictionMap(raw, raw > 0, is_flow=False))
+    if flow is not None:
+        raw = kitti_png.encode_flow(flow, name="flow")
+        prediction.flow = PredictionMap(np.ascontiguousarray(raw[..., 2:0:-1]), raw[..., 0] > 0, is_flow=True)
+    return prediction

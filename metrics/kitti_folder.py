@@ -19,7 +19,7 @@ from metrics import devkit_files, kitti, selfmonosf_protocol
 from metrics.errors import InputError
 from metrics.frame_data import decode_ground_truth, read_gt_bytes, read_prediction
 from metrics.gt_cache import GroundTruthCache
-from metrics.kitti_layout import GroundTruthFolder, PredictionSource
+from metrics.kitti_layout import GroundTruthFolder, PredictionSource, open_ground_truth
 
 PROTOCOLS = ("devkit", "selfmonosf")
 
@@ -181,8 +181,8 @@ def _init_worker() -> None:
 
 
 def score_folder(
-    gt: GroundTruthFolder,
-    pred: PredictionSource,
+    gt: GroundTruthFolder | str | os.PathLike,
+    pred: PredictionSource | str | os.PathLike,
     frame_ids: list[str] | None = None,
     protocol: str = "devkit",
     workers: int = 1,
@@ -193,6 +193,7 @@ def score_folder(
     """Score ``pred`` against ``gt`` for ``frame_ids`` (default: every GT frame).
 
     Args:
+        gt, pred: folders (or a prediction .zip), or already opened ones.
         protocol: ``"devkit"`` (default, exact) or ``"selfmonosf"`` (the paper code's arithmetic).
         workers: processes decoding and scoring frames in parallel; results keep frame order.
         gt_cache: folder for decoded GT (see :mod:`metrics.gt_cache`).
@@ -201,6 +202,10 @@ def score_folder(
     """
     if protocol not in PROTOCOLS:
         raise InputError(f"unknown protocol {protocol!r} (choose from {', '.join(PROTOCOLS)})")
+    if not isinstance(gt, GroundTruthFolder):
+        gt = open_ground_truth(gt)
+    if not isinstance(pred, PredictionSource):
+        pred = PredictionSource(pred)
     frame_ids = list(gt.frame_ids if frame_ids is None else frame_ids)
     if not frame_ids:
         raise InputError(f"{gt.root}: no frames selected")

@@ -266,3 +266,24 @@ def test_unknown_frames_and_existing_output_kept_on_failure(example, capsys):
     assert main(["score", str(gt), str(pred), "--out", str(out), "--frames", "2-9"]) == 2
     assert "not in the data" in capsys.readouterr().err
     assert (out / "metrics.json").read_bytes() == before
+
+
+def test_python_api_scores_arrays_like_their_png_files(example):
+    from metrics import kitti
+    from metrics.frame_data import ground_truth_from_folder, prediction_from_arrays
+    from metrics.kitti_folder import score_folder
+
+    gt, pred, _ = example
+    score = score_folder(gt, pred)
+    frame = ground_truth_from_folder(gt, "000001")
+    disp_0, valid = kitti_png.read_disparity(pred / "disp_0" / "000001_10.png")
+    disp_1, _ = kitti_png.read_disparity(pred / "disp_1" / "000001_10.png")
+    flow, flow_valid = kitti_png.read_flow(pred / "flow" / "000001_10.png")
+    disp_0[~valid] = np.nan
+    flow[~flow_valid] = np.nan
+    counts = kitti.score_frame(frame, prediction_from_arrays(disp_0, disp_1, flow))
+    for name, frame_counts in counts.items():
+        np.testing.assert_array_equal(frame_counts, score.counts[name][1])
+    table = score.to_dataframe()
+    assert list(table.index) == ["000000", "000001", "000002", "000003"]
+    assert table.loc["000001", "disp_occ_0:err_all"] == counts["disp_occ_0"][8]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from adapters.baselines.specs import SPECS as _BASELINES
 from adapters.registry import AdapterSpec
 
 BUILTIN: list[AdapterSpec] = [
@@ -14,3 +15,5 @@ BUILTIN: list[AdapterSpec] = [
         options={"path": "required; the prediction folder"},
     ),
 ]
+
+BUILTIN += _BASELINES

@@ -172,7 +172,9 @@ class Hits:
 
 def pixel_rays(u: np.ndarray, v: np.ndarray, k: np.ndarray, camera: Pose) -> np.ndarray:
     """World directions ``R @ K^-1 [u, v, 1]`` (camera-frame z = 1, so the ray parameter is the depth)."""
-    cam = np.stack([(u - k[0, 2]) / k[0, 0], (v - k[1, 2]) / k[1, 1], np.ones_like(u, dtype=np.float64)], axis=-1)
+    cam = np.stack(
+        [(u - k[0, 2]) / k[0, 0], (v - k[1, 2]) / k[1, 1], np.ones_like(u, dtype=np.float64)], axis=-1
+    )
     return cam @ camera.rotation.T
 
 
@@ -188,7 +190,11 @@ def cast_rays(scene: Scene, time: int, camera: Pose, dirs: np.ndarray) -> Hits:
         s = (scene.ground_height - origin[1]) / dirs[:, 1]
         point = origin + s[:, None] * dirs
         hit = (dirs[:, 1] > 0) & (s > HIT_EPS)
-        hit &= (np.abs(point[:, 0]) <= GROUND_HALF_WIDTH_M) & (point[:, 2] >= GROUND_NEAR_M) & (point[:, 2] <= GROUND_FAR_M)
+        hit &= (
+            (np.abs(point[:, 0]) <= GROUND_HALF_WIDTH_M)
+            & (point[:, 2] >= GROUND_NEAR_M)
+            & (point[:, 2] <= GROUND_FAR_M)
+        )
         depth[hit], surface[hit], local[hit] = s[hit], GROUND, point[hit]
         for box_id, box in enumerate(scene.boxes, start=1):
             pose = box.pose(time)
@@ -199,7 +205,9 @@ def cast_rays(scene: Scene, time: int, camera: Pose, dirs: np.ndarray) -> Hits:
             norm2 = np.einsum("ij,ij->i", dirs, dirs)
             radius2 = half @ half
             dist2 = to_centre @ to_centre
-            near = np.flatnonzero(((along > 0) & (dist2 - along * along / norm2 <= radius2)) | (dist2 <= radius2))
+            near = np.flatnonzero(
+                ((along > 0) & (dist2 - along * along / norm2 <= radius2)) | (dist2 <= radius2)
+            )
             if near.size == 0:
                 continue
             o_local = pose.to_local(origin[None, :])[0]
@@ -302,7 +310,9 @@ def move_points(scene: Scene, points: np.ndarray, surface: np.ndarray) -> np.nda
     return moved
 
 
-def _visible(scene: Scene, time: int, camera: Pose, points: np.ndarray, surface: np.ndarray, k, height, width):
+def _visible(
+    scene: Scene, time: int, camera: Pose, points: np.ndarray, surface: np.ndarray, k, height, width
+):
     """Whether world ``points`` on ``surface`` are the nearest hit at their projection into ``camera``."""
     cam = camera.to_local(points)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -422,7 +432,11 @@ def calib_text(k: np.ndarray, height: int, width: int, baseline_m: float) -> str
     p3[0, 3] = -k[0, 0] * baseline_m
     lines = ["calib_time: synthetic scene (monosf-bench)", "corner_dist: 9.950000e-02"]
     for cam, p in (("02", p2), ("03", p3)):
-        lines += [f"S_rect_{cam}: {row([width, height])}", f"R_rect_{cam}: {row(np.eye(3))}", f"P_rect_{cam}: {row(p)}"]
+        lines += [
+            f"S_rect_{cam}: {row([width, height])}",
+            f"R_rect_{cam}: {row(np.eye(3))}",
+            f"P_rect_{cam}: {row(p)}",
+        ]
     return "\n".join(lines) + "\n"
 
 
@@ -439,7 +453,10 @@ def write_frame(out: Path, frame_id: str, scene: Scene, height: int, width: int,
     k = intrinsics_for_size(height, width)
     for folder, right in (("image_2", False), ("image_3", True)):
         for suffix, time in (("10", 0), ("11", 1)):
-            _write_rgb(out / folder / f"{frame_id}_{suffix}.png", render_image(scene, time, right, k, height, width, supersample))
+            _write_rgb(
+                out / folder / f"{frame_id}_{suffix}.png",
+                render_image(scene, time, right, k, height, width, supersample),
+            )
     gt = ground_truth(scene, k, height, width)
     name = f"{frame_id}_10.png"
     kitti_png.write_disparity(out / "disp_occ_0" / name, gt.disp_0, gt.occ)
@@ -471,7 +488,9 @@ def make_scene_flow_dataset(
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
             raise InputError(f"{out_dir}: synthetic dataset {label}={value!r} must be an integer >= {low}")
     if not isinstance(supersample, int) or supersample < 1:
-        raise InputError(f"{out_dir}: synthetic dataset supersample={supersample!r} must be a positive integer")
+        raise InputError(
+            f"{out_dir}: synthetic dataset supersample={supersample!r} must be a positive integer"
+        )
     frame_ids = [f"{i:06d}" for i in range(n_frames)]
     scenes = []
     with atomic_output_dir(out_dir) as staging:

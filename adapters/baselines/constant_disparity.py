@@ -47,7 +47,9 @@ class ConstantDisparity(Adapter):
 
     def __init__(self, value: float | None = None, fit_gt: str | None = None) -> None:
         if (value is None) == (fit_gt is None):
-            raise InputError("adapter 'constant-disparity' needs exactly one of --set value=PX or --set fit_gt=GT_DIR")
+            raise InputError(
+                "adapter 'constant-disparity' needs exactly one of --set value=PX or --set fit_gt=GT_DIR"
+            )
         self.fit: dict = {}
         if fit_gt is not None:
             value, frames, n_pixels, files = median_gt_disparity(fit_gt)
@@ -58,15 +60,24 @@ class ConstantDisparity(Adapter):
                 "pixels": n_pixels,
                 "gt_sha256": digest_of_hashes(sha256_files(files, root=Path(fit_gt))),
             }
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
-            raise InputError(f"adapter 'constant-disparity': value={value!r} must be a positive number of pixels")
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int | float)
+            or not math.isfinite(value)
+            or value <= 0
+        ):
+            raise InputError(
+                f"adapter 'constant-disparity': value={value!r} must be a positive number of pixels"
+            )
         self.value = float(value)
 
     def predict(self, pair: FramePair) -> Prediction:
         disparity = np.full(pair.size, self.value, dtype=np.float32)
         prediction = Prediction(disp_0=disparity, disp_1=disparity.copy())
         if pair.intrinsics is not None:
-            prediction.depth = np.full(pair.size, pair.intrinsics[0, 0] * pair.baseline_m / self.value, np.float32)
+            prediction.depth = np.full(
+                pair.size, pair.intrinsics[0, 0] * pair.baseline_m / self.value, np.float32
+            )
         return prediction
 
     def describe(self) -> dict:

@@ -46,7 +46,12 @@ def _dis(preset: str) -> cv2.DISOpticalFlow:
 def flow_parameters(method: str, dis_preset: str) -> dict:
     """Every parameter of the flow computation, for ``describe()``."""
     if method == "farneback":
-        return {"method": "cv2.calcOpticalFlowFarneback", **FARNEBACK, "flags": 0, "input": "grey left images"}
+        return {
+            "method": "cv2.calcOpticalFlowFarneback",
+            **FARNEBACK,
+            "flags": 0,
+            "input": "grey left images",
+        }
     dis = _dis(dis_preset)
     return {
         "method": "cv2.DISOpticalFlow",
@@ -65,13 +70,24 @@ def flow_parameters(method: str, dis_preset: str) -> dict:
     }
 
 
-def optical_flow(image_t: np.ndarray, image_t1: np.ndarray, method: str = "dis", dis_preset: str = "medium") -> np.ndarray:
+def optical_flow(
+    image_t: np.ndarray, image_t1: np.ndarray, method: str = "dis", dis_preset: str = "medium"
+) -> np.ndarray:
     """Flow t -> t+1 (H x W x 2 float32, [u, v] in px): ``image_t(x) ~ image_t1(x + flow(x))``."""
     gray_t, gray_t1 = to_gray(image_t), to_gray(image_t1)
     if method == "farneback":
         p = FARNEBACK
         flow = cv2.calcOpticalFlowFarneback(
-            gray_t, gray_t1, None, p["pyr_scale"], p["levels"], p["winsize"], p["iterations"], p["poly_n"], p["poly_sigma"], 0
+            gray_t,
+            gray_t1,
+            None,
+            p["pyr_scale"],
+            p["levels"],
+            p["winsize"],
+            p["iterations"],
+            p["poly_n"],
+            p["poly_sigma"],
+            0,
         )
     else:
         flow = _dis(dis_preset).calc(gray_t, gray_t1, None)

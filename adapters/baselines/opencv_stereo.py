@@ -64,7 +64,12 @@ def sample_through_flow(values: np.ndarray, flow: np.ndarray) -> np.ndarray:
     map_x = xs + flow[..., 0]
     map_y = ys + flow[..., 1]
     sampled = cv2.remap(
-        values.astype(np.float32), map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan
+        values.astype(np.float32),
+        map_x,
+        map_y,
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=np.nan,
     )
     inside = (map_x >= 0) & (map_x <= width - 1) & (map_y >= 0) & (map_y <= height - 1)
     sampled[~inside] = np.nan
@@ -92,7 +97,9 @@ class OpenCVStereo(Adapter):
                 f"adapter 'opencv-stereo': num_disparities={num_disparities!r} must be 'auto' or a positive multiple of 16"
             )
         if not isinstance(block_size, int) or block_size < 1 or block_size % 2 == 0:
-            raise InputError(f"adapter 'opencv-stereo': block_size={block_size!r} must be an odd positive integer")
+            raise InputError(
+                f"adapter 'opencv-stereo': block_size={block_size!r} must be an odd positive integer"
+            )
         check_flow_options(flow, dis_preset, self.name)
         self.num_disparities = num_disparities
         self.block_size = block_size
@@ -103,7 +110,9 @@ class OpenCVStereo(Adapter):
     def _params(self, width: int) -> dict:
         n = auto_num_disparities(width) if self.num_disparities == "auto" else int(self.num_disparities)
         if n >= width:
-            raise InputError(f"adapter 'opencv-stereo': num_disparities={n} must be smaller than the image width {width}")
+            raise InputError(
+                f"adapter 'opencv-stereo': num_disparities={n} must be smaller than the image width {width}"
+            )
         self._used_num_disparities.add(n)
         return sgbm_parameters(n, self.block_size)
 

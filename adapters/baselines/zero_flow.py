@@ -21,4 +21,9 @@ class ZeroFlow(Adapter):
         return Prediction(flow=np.zeros((height, width, 2), dtype=np.float32))
 
     def describe(self) -> dict:
-        return {"adapter": self.name, "task": self.task, "inputs": "none (image size only)", "flow": "0 everywhere"}
+        return {
+            "adapter": self.name,
+            "task": self.task,
+            "inputs": "none (image size only)",
+            "flow": "0 everywhere",
+        }

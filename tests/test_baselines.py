@@ -16,11 +16,17 @@ from adapters import registry
 from adapters.base import FramePair
 from adapters.baselines.opencv_stereo import auto_num_disparities, sample_through_flow
 from bench.cli import main
+from bench.synthetic_scene import make_scene_flow_dataset
 from metrics import kitti_png
 from metrics.calib import intrinsics
 from tests.conftest import shared_path
 
 FRAMES = ("000002", "000003", "000007")
+
+
+def predict(adapter: str, data, out, *extra: str) -> int:
+    """``monosf predict --adapter ADAPTER --data DATA --out OUT [extra...]``; returns the exit code."""
+    return main(["predict", "--adapter", adapter, "--data", str(data), "--out", str(out), *extra])
 
 
 def kitti_training():
@@ -71,7 +77,7 @@ def predictions(tmp_path_factory):
     out = {}
     for name, extra in runs.items():
         folder = tmp_path_factory.mktemp("pred") / name
-        assert main(["predict", "--adapter", name, "--data", str(data), "--out", str(folder), *extra]) == 0
+        assert predict(name, data, folder, *extra) == 0
         out[name] = folder
     return out
 
@@ -158,22 +164,7 @@ def test_constant_disparity_is_the_pooled_gt_median_and_records_its_fit(predicti
 def test_stereo_is_deterministic_and_states_its_sgbm_parameters(predictions, tmp_path):
     data = kitti_training()
     again = tmp_path / "again"
-    assert (
-        main(
-            [
-                "predict",
-                "--adapter",
-                "opencv-stereo",
-                "--data",
-                str(data),
-                "--out",
-                str(again),
-                "--frames",
-                "2",
-            ]
-        )
-        == 0
-    )
+    assert predict("opencv-stereo", data, again, "--frames", "2") == 0
     for name in ("disp_0", "disp_1", "flow"):
         first = (predictions["opencv-stereo"] / name / "000002_10.png").read_bytes()
         assert (again / name / "000002_10.png").read_bytes() == first
@@ -187,24 +178,7 @@ def test_stereo_is_deterministic_and_states_its_sgbm_parameters(predictions, tmp
 def test_stereo_npz_depth_is_fx_baseline_over_disparity(tmp_path):
     data = kitti_training()
     out = tmp_path / "npz"
-    assert (
-        main(
-            [
-                "predict",
-                "--adapter",
-                "opencv-stereo",
-                "--data",
-                str(data),
-                "--out",
-                str(out),
-                "--format",
-                "npz",
-                "--frames",
-                "2",
-            ]
-        )
-        == 0
-    )
+    assert predict("opencv-stereo", data, out, "--format", "npz", "--frames", "2") == 0
     arrays = np.load(out / "000002_10.npz")
     fx = intrinsics(data / "calib_cam_to_cam" / "000002.txt")[0, 0]
     disp, depth = arrays["disp_0"], arrays["depth"]
@@ -258,9 +232,7 @@ def test_zero_flow_and_constant_disparity_follow_the_pair_size():
 def test_bad_options_exit_2_with_one_line(tmp_path, capsys, adapter, options, message):
     data = kitti_training()
     sets = [arg for option in options for arg in ("--set", option)]
-    assert (
-        main(["predict", "--adapter", adapter, "--data", str(data), "--out", str(tmp_path / "o"), *sets]) == 2
-    )
+    assert predict(adapter, data, tmp_path / "o", *sets) == 2
     assert message in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
 
@@ -268,22 +240,7 @@ def test_bad_options_exit_2_with_one_line(tmp_path, capsys, adapter, options, me
 def test_constant_disparity_fit_needs_a_gt_folder(tmp_path, capsys):
     data = kitti_training()
     out = tmp_path / "o"
-    assert (
-        main(
-            [
-                "predict",
-                "--adapter",
-                "constant-disparity",
-                "--data",
-                str(data),
-                "--out",
-                str(out),
-                "--set",
-                f"fit_gt={tmp_path}",
-            ]
-        )
-        == 2
-    )
+    assert predict("constant-disparity", data, out, "--set", f"fit_gt={tmp_path}") == 2
     assert "disp_occ_0: folder not found" in capsys.readouterr().err
 
 
@@ -292,3 +249,57 @@ def test_registry_lists_the_stereo_baseline_as_stereo():
     assert specs["opencv-stereo"].inputs == "stereo"
     assert "STEREO" in specs["opencv-stereo"].description
     assert {specs[n].task for n in ("opencv-flow", "zero-flow")} == {"flow"}
+
+
+def score(gt_dir, pred_dir, out) -> dict:
+    assert main(["score", str(gt_dir), str(pred_dir), "--out", str(out), "--quiet"]) == 0
+    return json.loads((out / "metrics.json").read_text())["metrics"]
+
+
+def test_monosf_score_agrees_with_the_tests_own_counts(predictions, tmp_path):
+    data = kitti_training()
+    metrics = score(data, predictions["opencv-stereo"], tmp_path / "stereo")
+    for prefix, gt_name, pred_name in (("D1", "disp_occ_0", "disp_0"), ("D2", "disp_occ_1", "disp_1")):
+        rate, density = disparity_rate(data, predictions["opencv-stereo"], gt_name, pred_name)
+        assert metrics[f"{prefix}-all-est"] == pytest.approx(100 * rate, abs=1e-4)
+        assert metrics[f"{prefix}-density"] == pytest.approx(100 * density, abs=1e-4)
+        # Holes filled by the devkit interpolation are scored too: worse than the est subset, still < 50 %.
+        assert metrics[f"{prefix}-all-est"] < metrics[f"{prefix}-all"] < 50
+    assert metrics["Fl-all"] == pytest.approx(100 * flow_rate(data, predictions["opencv-stereo"]), abs=1e-4)
+    # An SF outlier is an outlier of D1, D2 or Fl: at least the worst of the three, at most their sum.
+    parts = [metrics[f"{p}-all"] for p in ("D1", "D2", "Fl")]
+    assert max(parts) <= metrics["SF-all"] <= sum(parts)
+
+
+def test_trivial_floors_scored_together_are_far_worse_than_stereo(predictions, tmp_path):
+    data = kitti_training()
+    trivial = tmp_path / "trivial"
+    trivial.mkdir()
+    for source, name in (
+        ("constant-disparity", "disp_0"),
+        ("constant-disparity", "disp_1"),
+        ("zero-flow", "flow"),
+    ):
+        (trivial / name).symlink_to(predictions[source] / name, target_is_directory=True)
+    floor = score(data, trivial, tmp_path / "floor")
+    stereo = score(data, predictions["opencv-stereo"], tmp_path / "stereo")
+    zero_only = score(data, predictions["zero-flow"], tmp_path / "zero")
+    assert (
+        floor["Fl-all"]
+        == zero_only["Fl-all"]
+        == pytest.approx(100 * flow_rate(data, predictions["zero-flow"]))
+    )
+    for metric in ("D1-all", "D2-all", "Fl-all", "SF-all"):
+        assert stereo[metric] < floor[metric] / 2
+    assert "SF-all" not in zero_only  # flow alone cannot be scored as scene flow
+
+
+def test_stereo_without_right_images_is_a_one_line_error(tmp_path, capsys):
+    data = tmp_path / "data"
+    make_scene_flow_dataset(data, n_frames=1, height=40, width=120)
+    for image in (data / "image_3").iterdir():
+        image.unlink()
+    assert predict("opencv-stereo", data, tmp_path / "o") == 2
+    assert "image_3/000000_10.png: file not found" in capsys.readouterr().err
+    # The monocular baselines never read image_3.
+    assert predict("opencv-flow", data, tmp_path / "f") == 0

@@ -263,6 +263,11 @@ def test_opencv_stereo_is_accurate_on_the_synthetic_scene(demo_set, tmp_path):
         total += int(gt_valid.sum())
     assert count / total > 0.8
     assert bad / count < 0.05
+    # The scorer accepts the set as KITTI GT (obj_map gives the fg/bg split) and counts the same pixels.
+    assert main(["score", str(folder), str(out), "--out", str(tmp_path / "score"), "--quiet"]) == 0
+    metrics = json.loads((tmp_path / "score" / "metrics.json").read_text())["metrics"]
+    assert metrics["D1-all-est"] == pytest.approx(100 * bad / count, abs=1e-4)
+    assert metrics["D1-fg"] < 10 and metrics["D1-bg"] < 10
 
 
 @pytest.mark.parametrize(

@@ -37,7 +37,7 @@ import colorsys
 import json
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
@@ -167,7 +167,7 @@ class Hits:
     depth: np.ndarray  # (N,), inf for sky
     surface: np.ndarray  # (N,) int: SKY, GROUND or box id
     local: np.ndarray  # (N, 3): ground -> world point, box -> box-local point, sky -> world ray direction
-    face_axis: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # box hits: local axis
+    face_axis: np.ndarray  # (N,) int: for box hits, the local axis (0, 1, 2) normal to the face hit
 
 
 def pixel_rays(u: np.ndarray, v: np.ndarray, k: np.ndarray, camera: Pose) -> np.ndarray:

@@ -32,7 +32,11 @@ def auto_num_disparities(width: int) -> int:
 
 
 def sgbm_parameters(num_disparities: int, block_size: int) -> dict:
-    """The cv2.StereoSGBM parameters used (P1 = 8 * 3 * b^2, P2 = 32 * 3 * b^2 for 3-channel input)."""
+    """The cv2.StereoSGBM parameters used on the grey images.
+
+    P1 = 8 * 3 * b^2 and P2 = 32 * 3 * b^2 follow OpenCV's ``8 * cn * b^2`` rule with cn = 3 although the
+    input is grey: a deliberately smoother setting than cn = 1 (fixed here, not tuned per dataset).
+    """
     return {
         "minDisparity": 0,
         "numDisparities": num_disparities,
@@ -45,12 +49,14 @@ def sgbm_parameters(num_disparities: int, block_size: int) -> dict:
         "speckleWindowSize": 100,
         "speckleRange": 2,
         "mode": "MODE_SGBM_3WAY",
+        "input": "grey (cv2.COLOR_RGB2GRAY) image_2 / image_3",
     }
 
 
 def sgbm_disparity(left: np.ndarray, right: np.ndarray, params: dict) -> np.ndarray:
     """Left-camera disparity in px (float32 H x W); pixels SGBM marks invalid (value < minDisparity) are NaN."""
-    matcher = cv2.StereoSGBM_create(**{**params, "mode": cv2.STEREO_SGBM_MODE_SGBM_3WAY})
+    settings = {key: value for key, value in params.items() if key != "input"}
+    matcher = cv2.StereoSGBM_create(**{**settings, "mode": cv2.STEREO_SGBM_MODE_SGBM_3WAY})
     fixed = matcher.compute(to_gray(left), to_gray(right))  # int16, disparity * 16
     disparity = fixed.astype(np.float32) / np.float32(16.0)
     disparity[fixed < params["minDisparity"] * 16] = np.nan

@@ -5,6 +5,7 @@ Each adapter family lists its specs in its own ``specs.py``; this file only gath
 
 from __future__ import annotations
 
+from adapters.baselines.specs import SPECS as _BASELINES
 from adapters.registry import AdapterSpec
 from adapters.reported.specs import SPECS as _REPORTED
 from adapters.selfmonosf.specs import SPECS as _SELFMONOSF
@@ -18,4 +19,4 @@ FOLDER = AdapterSpec(
     options={"path": "required; the prediction folder"},
 )
 
-BUILTIN: list[AdapterSpec] = [FOLDER, *_SELFMONOSF, *_REPORTED]
+BUILTIN: list[AdapterSpec] = [FOLDER, *_SELFMONOSF, *_BASELINES, *_REPORTED]

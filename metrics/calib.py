@@ -56,3 +56,30 @@ def rectified_size(path: str | os.PathLike, camera: int = 2) -> tuple[int, int]:
     """(height, width) of the rectified images from ``S_rect_0<camera>`` (stored as width, height)."""
     width, height = _entry(read_calib(path), f"S_rect_0{camera}", 2, path)
     return int(height), int(width)
+
+
+def focal_length(path: str | os.PathLike, camera: int = 2) -> float:
+    """fx in pixels: ``P_rect_0<camera>[0, 0]`` of a ``calib_cam_to_cam`` file."""
+    return float(projection_matrix(path, camera)[0, 0])
+
+
+def rectification_matrix(path: str | os.PathLike) -> np.ndarray:
+    """``R_rect_00`` padded to 4 x 4 (rotation in the top-left block, 1 at [3, 3])."""
+    rect = np.eye(4)
+    rect[:3, :3] = _entry(read_calib(path), "R_rect_00", 9, path).reshape(3, 3)
+    return rect
+
+
+def velo_to_cam(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
+    """(R 3 x 3, T 3) of a ``calib_velo_to_cam`` file: ``x_cam = R @ x_velo + T``."""
+    calib = read_calib(path)
+    return _entry(calib, "R", 9, path).reshape(3, 3), _entry(calib, "T", 3, path).copy()
+
+
+def velo_to_cam_matrix(path: str | os.PathLike) -> np.ndarray:
+    """The 4 x 4 rigid transform ``[R | T; 0 0 0 1]`` of a ``calib_velo_to_cam`` file."""
+    rotation, translation = velo_to_cam(path)
+    matrix = np.eye(4)
+    matrix[:3, :3] = rotation
+    matrix[:3, 3] = translation
+    return matrix

@@ -1,0 +1,91 @@
+"""``gt_depths.npz``: the GT depth file monodepth2's ``evaluate_depth.py`` loads.
+
+``np.savez_compressed(file, data=np.array(list_of_float32_maps))`` read back with
+``np.load(file, fix_imports=True, encoding="latin1", allow_pickle=True)["data"]``: a 3-D float32 array when
+all maps have one size, else a 1-D object array of 2-D maps (built explicitly, so that maps of equal height
+and different widths never become an array of rows). Files this suite writes carry three more arrays that
+monodepth2 ignores: ``frames`` (frame ids), ``depth_axis`` and ``fx`` (per frame).
+"""
+
+from __future__ import annotations
+
+import os
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import BinaryIO
+
+import numpy as np
+
+from metrics.errors import InputError
+
+
+@dataclass(frozen=True)
+class GtDepths:
+    """The maps of a ``gt_depths.npz`` and, when the file has them, their frame ids, depth axis and fx."""
+
+    maps: list[np.ndarray]
+    frames: list[str] | None = None
+    depth_axis: str | None = None
+    fx: list[float] | None = None
+
+
+def stack_maps(maps: list[np.ndarray]) -> np.ndarray:
+    """``np.array(maps)`` as monodepth2 meant it: N x H x W for one size, else an object array of maps."""
+    maps = [np.asarray(m, dtype=np.float32) for m in maps]
+    if len({m.shape for m in maps}) <= 1:
+        return np.array(maps, dtype=np.float32)
+    stacked = np.empty(len(maps), dtype=object)
+    for i, depth in enumerate(maps):
+        stacked[i] = depth
+    return stacked
+
+
+def save_gt_depths(
+    target: BinaryIO | str | os.PathLike,
+    maps: list[np.ndarray],
+    frames: list[str] | None = None,
+    depth_axis: str | None = None,
+    fx: list[float] | None = None,
+) -> None:
+    """Write a ``gt_depths.npz`` (compressed) with the optional metadata arrays."""
+    arrays: dict[str, np.ndarray] = {"data": stack_maps(maps)}
+    if frames is not None:
+        arrays["frames"] = np.array(frames, dtype=str)
+    if depth_axis is not None:
+        arrays["depth_axis"] = np.array(depth_axis, dtype=str)
+    if fx is not None:
+        arrays["fx"] = np.array(fx, dtype=np.float64)
+    np.savez_compressed(target, **arrays)
+
+
+def load_gt_depths(path: str | os.PathLike) -> GtDepths:
+    """Read a ``gt_depths.npz`` the way monodepth2 does, plus the metadata when present."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: file not found")
+    try:
+        with np.load(path, fix_imports=True, encoding="latin1", allow_pickle=True) as archive:
+            if "data" not in archive.files:
+                raise InputError(f"{path}: no 'data' array (not a gt_depths.npz)")
+            data = archive["data"]
+            frames = [str(f) for f in archive["frames"]] if "frames" in archive.files else None
+            axis = str(archive["depth_axis"]) if "depth_axis" in archive.files else None
+            fx = [float(v) for v in archive["fx"]] if "fx" in archive.files else None
+    except InputError:
+        raise
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as error:
+        raise InputError(f"{path}: not a readable npz ({error.__class__.__name__}: {error})") from None
+    if data.dtype == object:
+        maps = [np.asarray(m) for m in data]
+    elif data.ndim == 3:
+        maps = list(data)
+    else:
+        raise InputError(f"{path}: 'data' has shape {data.shape}, expected N x H x W or N maps")
+    for i, depth in enumerate(maps):
+        if depth.ndim != 2 or depth.dtype.kind != "f":
+            raise InputError(f"{path}: map {i} has shape {depth.shape} and dtype {depth.dtype}, expected H x W floats")
+    for name, values in (("frames", frames), ("fx", fx)):
+        if values is not None and len(values) != len(maps):
+            raise InputError(f"{path}: {len(values)} {name} for {len(maps)} maps")
+    return GtDepths(maps, frames, axis, fx)

@@ -7,7 +7,9 @@ pixel (i, j) of an (H_out, W_out) map samples the input (H_in, W_in) at
     y0 = floor(y), y1 = min(y0 + 1, H_in − 1), wy = y − y0          (x0, x1, wx likewise)
     out = (1 − wy) · ((1 − wx) · a[y0, x0] + wx · a[y0, x1]) + wy · ((1 − wx) · a[y1, x0] + wx · a[y1, x1])
 
-so the corner pixels of input and output coincide. Evaluated in float64.
+so the corner pixels of input and output coincide. As in PyTorch's CPU kernel, the scale, the source
+coordinates y, x and the weights wy, wx are float32 (so sampling positions match it bit for bit); the
+interpolation itself is evaluated in float64.
 
 ``cv2-linear`` (OpenCV ``cv2.resize`` with its default ``INTER_LINEAR``, monodepth2): half-pixel centres,
 ``x = (j + 0.5) · W_in / W_out − 0.5`` clamped to the border; OpenCV does the arithmetic.
@@ -30,11 +32,12 @@ def _check(array: np.ndarray, height: int, width: int) -> None:
 
 def _axis(n_in: int, n_out: int, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(i0, i1, w) of the align-corners sampling along one axis for output ``positions``."""
-    scale = (n_in - 1) / (n_out - 1) if n_out > 1 else 0.0
-    source = positions.astype(np.float64) * scale
+    scale = np.float32(n_in - 1) / np.float32(n_out - 1) if n_out > 1 else np.float32(0)
+    source = positions.astype(np.float32) * scale
     i0 = np.minimum(np.floor(source).astype(np.int64), n_in - 1)
     i1 = np.minimum(i0 + 1, n_in - 1)
-    return i0, i1, source - i0
+    weight = (source - i0.astype(np.float32)).astype(np.float64)
+    return i0, i1, weight
 
 
 def sample_align_corners(

@@ -48,7 +48,9 @@ def depth_errors(gt: np.ndarray, pred: np.ndarray) -> dict[str, float]:
     gt = np.asarray(gt, dtype=np.float64)
     pred = np.asarray(pred, dtype=np.float64)
     if gt.ndim != 1 or gt.shape != pred.shape:
-        raise InputError(f"depth errors: need two 1-D arrays of equal length, got {gt.shape} and {pred.shape}")
+        raise InputError(
+            f"depth errors: need two 1-D arrays of equal length, got {gt.shape} and {pred.shape}"
+        )
     if gt.size == 0:
         raise InputError("depth errors: no pixels to evaluate")
     if not (np.all(gt > 0) and np.all(pred > 0) and np.all(np.isfinite(gt)) and np.all(np.isfinite(pred))):
@@ -86,7 +88,9 @@ def crop_box(height: int, width: int, crop: str) -> tuple[int, int, int, int]:
     return int(box[0]), int(box[1]), int(box[2]), int(box[3])
 
 
-def gt_depth_from_disparity(disparity: np.ndarray, valid: np.ndarray, fx: float, baseline: float) -> np.ndarray:
+def gt_depth_from_disparity(
+    disparity: np.ndarray, valid: np.ndarray, fx: float, baseline: float
+) -> np.ndarray:
     """GT depth ``fx · baseline / disparity`` (float64) where ``valid`` and disparity > 0, else 0."""
     disparity = np.asarray(disparity, dtype=np.float64)
     usable = np.asarray(valid, dtype=bool) & (disparity > 0)
@@ -172,7 +176,9 @@ class DepthProtocol:
         scaling = "median scaling" if self.median_scaling else "no median scaling"
         if self.scale != 1:
             scaling += f", scale {self.scale:g}"
-        gt = f"GT {self.gt_source} ({self.gt_depth_axis}" + (f", {self.gt_disparity})" if self.gt_disparity else ")")
+        gt = f"GT {self.gt_source} ({self.gt_depth_axis}" + (
+            f", {self.gt_disparity})" if self.gt_disparity else ")"
+        )
         text = (
             f"{self.name}: {gt}, {mask}, crop {self.crop}, {scaling}, "
             f"pred clamped to [{self.min_depth:g}, {self.max_depth:g}] m, {self.resize} resize, baseline {self.baseline:g} m"
@@ -291,7 +297,9 @@ def evaluated_pixels(gt: np.ndarray, protocol: DepthProtocol) -> tuple[np.ndarra
     return rows + r0, cols + c0, window[keep].astype(np.float64)
 
 
-def _sample(quantity: np.ndarray, size: tuple[int, int], rows: np.ndarray, cols: np.ndarray, resize: str) -> np.ndarray:
+def _sample(
+    quantity: np.ndarray, size: tuple[int, int], rows: np.ndarray, cols: np.ndarray, resize: str
+) -> np.ndarray:
     if quantity.shape == size:
         return quantity[rows, cols].astype(np.float64)
     if resize == "cv2-linear":
@@ -315,13 +323,16 @@ def prediction_depth_at(
             raise InputError(f"{name}: depth predictions must be finite and > 0 everywhere")
         if values.shape == size:
             return values[rows, cols].astype(np.float64)
-        return 1.0 / _sample(1.0 / values.astype(np.float32), size, rows, cols, protocol.resize)
+        return 1.0 / _sample(1.0 / values.astype(np.float64), size, rows, cols, protocol.resize)
     if fx is None:
         raise InputError(f"{name}: a disparity prediction needs the focal length fx (give the calibration)")
     if not np.all(np.isfinite(values)) or np.any(values < 0):
         raise InputError(f"{name}: disparity predictions must be finite and >= 0")
-    normalised = values.astype(np.float32) / np.float32(values.shape[1])
-    disparity = _sample(normalised, size, rows, cols, protocol.resize) * size[1]
+    if values.shape == size:
+        disparity = values[rows, cols].astype(np.float64)
+    else:
+        normalised = values.astype(np.float64) / values.shape[1]
+        disparity = _sample(normalised, size, rows, cols, protocol.resize) * size[1]
     with np.errstate(divide="ignore"):
         return np.where(disparity > 0, fx * protocol.baseline / disparity, np.inf)
 

@@ -53,7 +53,9 @@ def _load_npy(data: bytes, path: Path) -> np.ndarray:
     except (ValueError, OSError, EOFError) as error:
         raise InputError(f"{path}: not a readable .npy ({error})") from None
     if not isinstance(array, np.ndarray) or array.ndim != 2 or array.dtype.kind != "f":
-        raise InputError(f"{path}: expected an H x W float array, got {getattr(array, 'shape', '?')} {getattr(array, 'dtype', '')}")
+        raise InputError(
+            f"{path}: expected an H x W float array, got {getattr(array, 'shape', '?')} {getattr(array, 'dtype', '')}"
+        )
     return array
 
 
@@ -102,17 +104,23 @@ def _ids_from_split(split: list[RawFrame] | None) -> list[str] | None:
 class NpzGroundTruth(GroundTruthSet):
     kind = "gt_depths.npz"
 
-    def __init__(self, path: Path, split: list[RawFrame] | None, calib_root: str | os.PathLike | None) -> None:
+    def __init__(
+        self, path: Path, split: list[RawFrame] | None, calib_root: str | os.PathLike | None
+    ) -> None:
         gt = load_gt_depths(path)
         ids = _ids_from_split(split)
         if ids is None:
             if gt.frames is None:
-                raise InputError(f"{path}: the file names no frames; give the split it was made from (--split)")
+                raise InputError(
+                    f"{path}: the file names no frames; give the split it was made from (--split)"
+                )
             ids = gt.frames
         elif len(ids) != len(gt.maps):
             raise InputError(f"{path}: {len(gt.maps)} maps but the split has {len(ids)} frames")
         elif gt.frames is not None and gt.frames != ids:
-            raise InputError(f"{path}: its frames differ from the split's (first: {gt.frames[0]} vs {ids[0]})")
+            raise InputError(
+                f"{path}: its frames differ from the split's (first: {gt.frames[0]} vs {ids[0]})"
+            )
         super().__init__(path, ids)
         self.hashes[path.name] = _sha256(path)
         self.depth_axis = gt.depth_axis
@@ -130,7 +138,9 @@ class NpzGroundTruth(GroundTruthSet):
 class NpyFolderGroundTruth(GroundTruthSet):
     kind = "npy-folder"
 
-    def __init__(self, path: Path, split: list[RawFrame] | None, calib_root: str | os.PathLike | None) -> None:
+    def __init__(
+        self, path: Path, split: list[RawFrame] | None, calib_root: str | os.PathLike | None
+    ) -> None:
         ids = _ids_from_split(split)
         if ids is None:
             ids = sorted(p.stem for p in path.glob("*.npy"))
@@ -139,7 +149,9 @@ class NpyFolderGroundTruth(GroundTruthSet):
         else:
             missing = [i for i in ids if not (path / f"{i}.npy").is_file()]
             if missing:
-                raise InputError(f"{path}: {len(missing)} split frame(s) have no GT .npy, e.g. {missing[0]}.npy")
+                raise InputError(
+                    f"{path}: {len(missing)} split frame(s) have no GT .npy, e.g. {missing[0]}.npy"
+                )
         super().__init__(path, ids)
         self._calib = _Calibrations(calib_root, self.hashes)
 
@@ -197,7 +209,9 @@ def open_ground_truth(
         raise InputError(f"{path}: not found")
     if protocol.gt_source == "kitti-2015-disparity":
         if split is not None:
-            raise InputError(f"{path}: --split names KITTI raw frames; the kitti-2015 GT uses the folder's frames")
+            raise InputError(
+                f"{path}: --split names KITTI raw frames; the kitti-2015 GT uses the folder's frames"
+            )
         if not path.is_dir():
             raise InputError(f"{path}: protocol {protocol.name} needs a KITTI 2015 training folder")
         return Kitti2015GroundTruth(path, protocol.gt_disparity or "disp_occ_0", protocol.baseline)
@@ -274,14 +288,13 @@ class NpzPredictions(PredictionSet):
         file, data = self._read(frame_id)
         try:
             with np.load(io.BytesIO(data), allow_pickle=False) as archive:
-                for key, kind in (("depth", "depth"), ("disp_0", "disparity")):
-                    if key in archive.files:
-                        values = archive[key]
-                        break
-                else:
-                    raise InputError(f"{file}: no 'depth' or 'disp_0' array")
+                arrays = {key: archive[key] for key in ("depth", "disp_0") if key in archive.files}
         except (ValueError, OSError, EOFError) as error:
             raise InputError(f"{file}: not a readable .npz ({error})") from None
+        if not arrays:
+            raise InputError(f"{file}: no 'depth' or 'disp_0' array")
+        key, kind = ("depth", "depth") if "depth" in arrays else ("disp_0", "disparity")
+        values = arrays[key]
         if values.ndim != 2:
             raise InputError(f"{file}: '{key}' has shape {values.shape}, expected H x W")
         return DepthPrediction(values, kind)
@@ -307,6 +320,8 @@ def open_predictions(path: str | os.PathLike, fmt: str = "auto") -> PredictionSe
         if not found:
             raise InputError(f"{path}: no predictions (<id>.npy, disp_0/<id>.png or <id>_10.npz)")
         if len(found) > 1:
-            raise InputError(f"{path}: holds several prediction formats ({', '.join(found)}); choose one with --pred-format")
+            raise InputError(
+                f"{path}: holds several prediction formats ({', '.join(found)}); choose one with --pred-format"
+            )
         fmt = found[0]
     return {"npy": NpyDepthPredictions, "png": PngDisparityPredictions, "npz": NpzPredictions}[fmt](path)

@@ -25,7 +25,10 @@ class DepthResult:
         ratios = [f.scale_ratio for f in self.frames if f.scale_ratio is not None]
         if not ratios:
             return None
-        return {"median": float(np.median(ratios)), "std": float(np.std(np.array(ratios) / np.median(ratios)))}
+        return {
+            "median": float(np.median(ratios)),
+            "std": float(np.std(np.array(ratios) / np.median(ratios))),
+        }
 
 
 def _identity(items: Iterable[str]) -> Iterator[str]:
@@ -47,7 +50,9 @@ def score_depth_sets(
     missing = predictions.missing(gt.frame_ids)
     if missing:
         shown = ", ".join(missing[:3]) + (" ..." if len(missing) > 3 else "")
-        raise InputError(f"{predictions.path}: no prediction for {len(missing)} of {len(gt.frame_ids)} frames: {shown}")
+        raise InputError(
+            f"{predictions.path}: no prediction for {len(missing)} of {len(gt.frame_ids)} frames: {shown}"
+        )
     scores = []
     for frame_id in progress(gt.frame_ids):
         prediction = predictions.load(frame_id)

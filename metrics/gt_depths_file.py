@@ -10,6 +10,7 @@ monodepth2 ignores: ``frames`` (frame ids), ``depth_axis`` and ``fx`` (per frame
 from __future__ import annotations
 
 import os
+import pickle
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -64,6 +65,10 @@ def load_gt_depths(path: str | os.PathLike) -> GtDepths:
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: file not found")
+    # Mixed-size maps are pickled inside the npz (monodepth2's format needs allow_pickle); never unpickle a
+    # file that is not even a zip archive.
+    if not zipfile.is_zipfile(path):
+        raise InputError(f"{path}: not a readable npz (not a zip archive)")
     try:
         with np.load(path, fix_imports=True, encoding="latin1", allow_pickle=True) as archive:
             if "data" not in archive.files:
@@ -74,7 +79,7 @@ def load_gt_depths(path: str | os.PathLike) -> GtDepths:
             fx = [float(v) for v in archive["fx"]] if "fx" in archive.files else None
     except InputError:
         raise
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as error:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, pickle.UnpicklingError) as error:
         raise InputError(f"{path}: not a readable npz ({error.__class__.__name__}: {error})") from None
     if data.dtype == object:
         maps = [np.asarray(m) for m in data]
@@ -84,7 +89,9 @@ def load_gt_depths(path: str | os.PathLike) -> GtDepths:
         raise InputError(f"{path}: 'data' has shape {data.shape}, expected N x H x W or N maps")
     for i, depth in enumerate(maps):
         if depth.ndim != 2 or depth.dtype.kind != "f":
-            raise InputError(f"{path}: map {i} has shape {depth.shape} and dtype {depth.dtype}, expected H x W floats")
+            raise InputError(
+                f"{path}: map {i} has shape {depth.shape} and dtype {depth.dtype}, expected H x W floats"
+            )
     for name, values in (("frames", frames), ("fx", fx)):
         if values is not None and len(values) != len(maps):
             raise InputError(f"{path}: {len(values)} {name} for {len(maps)} maps")

@@ -73,7 +73,13 @@ class RawFrame:
         return self.drive_dir(root) / f"image_0{self.camera}" / "data" / f"{self.frame:010d}{ext}"
 
     def proj_depth_path(self, root: str | os.PathLike) -> Path:
-        return self.drive_dir(root) / "proj_depth" / "velodyne" / f"image_0{self.camera}" / f"{self.frame:010d}.npz"
+        return (
+            self.drive_dir(root)
+            / "proj_depth"
+            / "velodyne"
+            / f"image_0{self.camera}"
+            / f"{self.frame:010d}.npz"
+        )
 
 
 def date_calib_path(root: str | os.PathLike, date: str, name: str = "calib_cam_to_cam") -> Path:

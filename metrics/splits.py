@@ -19,7 +19,9 @@ from pathlib import Path
 from metrics.errors import InputError
 from metrics.kitti_raw import RawFrame
 
-_IMAGE_PATH = re.compile(r"^(?P<date>[^/]+)/(?P<drive>[^/]+)/image_0(?P<camera>[23])/data/(?P<frame>\d+)\.\w+$")
+_IMAGE_PATH = re.compile(
+    r"^(?P<date>[^/]+)/(?P<drive>[^/]+)/image_0(?P<camera>[23])/data/(?P<frame>\d+)\.\w+$"
+)
 _SIDE_OF_CAMERA = {"2": "l", "3": "r"}
 
 

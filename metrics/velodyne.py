@@ -34,7 +34,9 @@ def read_velodyne_points(path: str | os.PathLike) -> np.ndarray:
         raise InputError(f"{path}: file not found")
     data = np.fromfile(path, dtype=np.float32)
     if data.size == 0 or data.size % 4:
-        raise InputError(f"{path}: {data.size * 4} bytes is not a whole number of (x, y, z, r) float32 points")
+        raise InputError(
+            f"{path}: {data.size * 4} bytes is not a whole number of (x, y, z, r) float32 points"
+        )
     return data.reshape(-1, 4)
 
 
@@ -42,8 +44,10 @@ def velodyne_to_image_matrix(
     cam_to_cam: str | os.PathLike, velo_to_cam: str | os.PathLike, camera: int = 2
 ) -> np.ndarray:
     """The 3 x 4 matrix ``P_rect_0<camera> · R_rect_00 · [R | T]`` taking Velodyne points to image coordinates."""
-    return calib.projection_matrix(cam_to_cam, camera) @ calib.rectification_matrix(cam_to_cam) @ (
-        calib.velo_to_cam_matrix(velo_to_cam)
+    return (
+        calib.projection_matrix(cam_to_cam, camera)
+        @ calib.rectification_matrix(cam_to_cam)
+        @ (calib.velo_to_cam_matrix(velo_to_cam))
     )
 
 

@@ -75,7 +75,9 @@ def test_evaluated_pixels_apply_range_and_crop():
     gt[3, 6] = 3.0  # column 6 is right of the crop
     rows, cols, values = evaluated_pixels(gt, EIGEN)
     assert len(values) == 2 * 6 - 1
-    assert set(zip(rows.tolist(), cols.tolist(), strict=True)) == {(r, c) for r in (2, 3) for c in range(6)} - {(2, 2)}
+    assert set(zip(rows.tolist(), cols.tolist(), strict=True)) == {
+        (r, c) for r in (2, 3) for c in range(6)
+    } - {(2, 2)}
     rows, cols, values = evaluated_pixels(gt, KITTI_2015)  # gt > 0 anywhere, no cap
     assert len(values) == 35 and values.max() == 90.0
 
@@ -184,9 +186,22 @@ def test_protocol_cards_are_frozen_complete_and_json():
         assert set(card) == {f.name for f in dataclasses.fields(protocol)}
         with pytest.raises(dataclasses.FrozenInstanceError):
             protocol.crop = "none"
-    assert (EIGEN.crop, EIGEN.median_scaling, EIGEN.resize, EIGEN.gt_depth_axis) == ("garg", True, "cv2-linear", "lidar-x")
-    assert (EIGEN_SELFMONOSF.crop, EIGEN_SELFMONOSF.median_scaling, EIGEN_SELFMONOSF.resize) == ("none", False, "align-corners")
-    assert (KITTI_2015.gt_mask, KITTI_2015.gt_disparity, KITTI_2015.baseline) == ("positive", "disp_occ_0", 0.54)
+    assert (EIGEN.crop, EIGEN.median_scaling, EIGEN.resize, EIGEN.gt_depth_axis) == (
+        "garg",
+        True,
+        "cv2-linear",
+        "lidar-x",
+    )
+    assert (EIGEN_SELFMONOSF.crop, EIGEN_SELFMONOSF.median_scaling, EIGEN_SELFMONOSF.resize) == (
+        "none",
+        False,
+        "align-corners",
+    )
+    assert (KITTI_2015.gt_mask, KITTI_2015.gt_disparity, KITTI_2015.baseline) == (
+        "positive",
+        "disp_occ_0",
+        0.54,
+    )
 
 
 def test_varying_a_protocol_records_what_changed():

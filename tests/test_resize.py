@@ -43,7 +43,9 @@ def test_pointwise_sampling_equals_the_full_resize():
     np.testing.assert_array_equal(sample_align_corners(a, (37, 124), rows, cols), full[rows, cols])
 
 
-@pytest.mark.parametrize(("size_in", "size_out"), [((8, 26), (375, 1242)), ((256, 832), (370, 1224)), ((7, 5), (3, 2))])
+@pytest.mark.parametrize(
+    ("size_in", "size_out"), [((8, 26), (375, 1242)), ((256, 832), (370, 1224)), ((7, 5), (3, 2))]
+)
 def test_align_corners_matches_torch(size_in, size_out):
     torch = pytest.importorskip("torch")  # reference only; metrics/ never imports torch
     a = np.random.default_rng(2).random(size_in).astype(np.float32)

@@ -8,7 +8,12 @@ import numpy as np
 import pytest
 
 from metrics import calib, kitti_png
-from metrics.velodyne import project_to_depth_map, read_velodyne_points, velodyne_depth_map, velodyne_to_image_matrix
+from metrics.velodyne import (
+    project_to_depth_map,
+    read_velodyne_points,
+    velodyne_depth_map,
+    velodyne_to_image_matrix,
+)
 from tests.conftest import shared_path
 
 FRAMES = ("000002", "000003", "000007")
@@ -83,7 +88,10 @@ def test_depth_axes_differ_by_the_camera_offset():
 def test_velodyne_depth_agrees_with_gt_disparity(frame):
     cam_to_cam = _training("calib_cam_to_cam", f"{frame}.txt")
     depth = velodyne_depth_map(
-        _training("velodyne_points", f"{frame}.bin"), cam_to_cam, _training("calib_velo_to_cam", f"{frame}.txt"), "camera-z"
+        _training("velodyne_points", f"{frame}.bin"),
+        cam_to_cam,
+        _training("calib_velo_to_cam", f"{frame}.txt"),
+        "camera-z",
     )
     disparity, valid = kitti_png.read_disparity(_training("disp_occ_0", f"{frame}_10.png"))
     both = valid & (depth > 0)
@@ -133,7 +141,9 @@ def test_projection_matrix_is_p_rect_times_r_rect_times_velo_to_cam():
     camera = np.r_[rotation @ point[:3] + translation, 1.0]
     rectified = calib.rectification_matrix(cam_to_cam) @ camera
     expected = calib.projection_matrix(cam_to_cam) @ rectified
-    np.testing.assert_allclose(velodyne_to_image_matrix(cam_to_cam, velo_to_cam) @ point, expected, rtol=1e-12)
+    np.testing.assert_allclose(
+        velodyne_to_image_matrix(cam_to_cam, velo_to_cam) @ point, expected, rtol=1e-12
+    )
 
 
 def test_bad_scan_file_is_input_error(tmp_path):

@@ -7,8 +7,14 @@ HELP = "project KITTI raw velodyne scans of a split into a gt_depths.npz that mo
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("raw_root", metavar="RAW_ROOT", help="KITTI raw root: <date>/calib_*.txt, <date>/<drive>/velodyne_points/data/")
-    parser.add_argument("--split", required=True, help="split file (<date>/<drive> <frame> l|r, or image paths)")
+    parser.add_argument(
+        "raw_root",
+        metavar="RAW_ROOT",
+        help="KITTI raw root: <date>/calib_*.txt, <date>/<drive>/velodyne_points/data/",
+    )
+    parser.add_argument(
+        "--split", required=True, help="split file (<date>/<drive> <frame> l|r, or image paths)"
+    )
     parser.add_argument("--out", required=True, help="output .npz (written atomically)")
     parser.add_argument(
         "--depth-axis",
@@ -35,11 +41,17 @@ def run(args) -> int:
         cam_to_cam = date_calib_path(args.raw_root, frame.date, "calib_cam_to_cam")
         velo_to_cam = date_calib_path(args.raw_root, frame.date, "calib_velo_to_cam")
         # monodepth2 always projects into camera 2; a right-camera ("r") frame uses camera 3 here.
-        maps.append(velodyne_depth_map(frame.velodyne_path(args.raw_root), cam_to_cam, velo_to_cam, args.depth_axis, frame.camera))
+        maps.append(
+            velodyne_depth_map(
+                frame.velodyne_path(args.raw_root), cam_to_cam, velo_to_cam, args.depth_axis, frame.camera
+            )
+        )
         fx.append(calib.focal_length(cam_to_cam, frame.camera))
     buffer = io.BytesIO()
     save_gt_depths(buffer, maps, [f.frame_id for f in frames], args.depth_axis, fx)
     atomic_write_bytes(args.out, buffer.getvalue())
     sizes = sorted({m.shape for m in maps})
-    print(f"wrote {len(maps)} GT depth map(s) ({args.depth_axis}; sizes {', '.join(f'{h}x{w}' for h, w in sizes)}) to {args.out}")
+    print(
+        f"wrote {len(maps)} GT depth map(s) ({args.depth_axis}; sizes {', '.join(f'{h}x{w}' for h, w in sizes)}) to {args.out}"
+    )
     return 0

@@ -3,16 +3,31 @@
 from __future__ import annotations
 
 NAME = "score-depth"
-HELP = "score depth predictions against GT depth (Eigen / KITTI 2015 protocols); writes metrics.json and tables"
+HELP = (
+    "score depth predictions against GT depth (Eigen / KITTI 2015 protocols); writes metrics.json and tables"
+)
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("gt", metavar="GT", help="gt_depths.npz, a folder of <id>.npy depth maps, or (kitti-2015) a KITTI 2015 training folder")
-    parser.add_argument("pred", metavar="PRED", help="folder of <id>.npy depth (m), disp_0/<id>.png disparities (px), or <id>_10.npz")
+    parser.add_argument(
+        "gt",
+        metavar="GT",
+        help="gt_depths.npz, a folder of <id>.npy depth maps, or (kitti-2015) a KITTI 2015 training folder",
+    )
+    parser.add_argument(
+        "pred",
+        metavar="PRED",
+        help="folder of <id>.npy depth (m), disp_0/<id>.png disparities (px), or <id>_10.npz",
+    )
     parser.add_argument("--protocol", required=True, choices=("eigen", "eigen-selfmonosf", "kitti-2015"))
     parser.add_argument("--out", required=True, help="output folder (written atomically)")
-    parser.add_argument("--split", help="split file naming the GT frames (required for a gt_depths.npz without frame ids)")
-    parser.add_argument("--calib", help="KITTI raw root or folder of calib_cam_to_cam_<date>.txt (fx for disparity predictions)")
+    parser.add_argument(
+        "--split", help="split file naming the GT frames (required for a gt_depths.npz without frame ids)"
+    )
+    parser.add_argument(
+        "--calib",
+        help="KITTI raw root or folder of calib_cam_to_cam_<date>.txt (fx for disparity predictions)",
+    )
     parser.add_argument("--pred-format", choices=("auto", "npy", "png", "npz"), default="auto")
     parser.add_argument("--crop", choices=("garg", "eigen", "none"), help="override the protocol's crop")
     parser.add_argument("--min-depth", type=float, help="override the GT range / clamp minimum (m)")
@@ -24,10 +39,20 @@ def add_arguments(parser) -> None:
         help="scale each prediction by median(gt) / median(pred)",
     )
     parser.add_argument("--no-median-scaling", dest="median_scaling", action="store_false")
-    parser.add_argument("--scale", type=float, help="fixed factor applied to predicted depth (e.g. 5.4); turns median scaling off unless --median-scaling")
-    parser.add_argument("--baseline", type=float, help="stereo baseline in m for disparity <-> depth (default 0.54)")
-    parser.add_argument("--gt-depth-axis", choices=("lidar-x", "camera-z"), help="declare the GT's depth axis")
-    parser.add_argument("--gt-disparity", choices=("disp_occ_0", "disp_noc_0"), help="kitti-2015: GT disparity folder")
+    parser.add_argument(
+        "--scale",
+        type=float,
+        help="fixed factor applied to predicted depth (e.g. 5.4); turns median scaling off unless --median-scaling",
+    )
+    parser.add_argument(
+        "--baseline", type=float, help="stereo baseline in m for disparity <-> depth (default 0.54)"
+    )
+    parser.add_argument(
+        "--gt-depth-axis", choices=("lidar-x", "camera-z"), help="declare the GT's depth axis"
+    )
+    parser.add_argument(
+        "--gt-disparity", choices=("disp_occ_0", "disp_noc_0"), help="kitti-2015: GT disparity folder"
+    )
     parser.add_argument("--label", help="row label in the tables (default: the PRED folder name)")
 
 
@@ -64,7 +89,11 @@ def _per_frame_csv(result) -> str:
     lines = [",".join(("frame", "pixels", "scale_ratio") + METRIC_NAMES)]
     for score in result.frames:
         ratio = "" if score.scale_ratio is None else repr(score.scale_ratio)
-        lines.append(",".join([score.frame_id, str(score.pixels), ratio] + [repr(score.errors[m]) for m in METRIC_NAMES]))
+        lines.append(
+            ",".join(
+                [score.frame_id, str(score.pixels), ratio] + [repr(score.errors[m]) for m in METRIC_NAMES]
+            )
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -97,14 +126,21 @@ def run(args) -> int:
         "pixels": int(sum(s.pixels for s in result.frames)),
         "scale_ratios": result.scale_ratios(),
         "provenance": {
-            "gt": {"path": str(Path(args.gt).resolve()), "kind": gt.kind, "digest": digest_of_hashes(gt.hashes), "files": gt.hashes},
+            "gt": {
+                "path": str(Path(args.gt).resolve()),
+                "kind": gt.kind,
+                "digest": digest_of_hashes(gt.hashes),
+                "files": gt.hashes,
+            },
             "predictions": {
                 "path": str(Path(args.pred).resolve()),
                 "kind": predictions.kind,
                 "digest": digest_of_hashes(predictions.hashes),
                 "files": predictions.hashes,
             },
-            "split": None if not args.split else {"path": str(Path(args.split).resolve()), "sha256": sha256_file(args.split)},
+            "split": None
+            if not args.split
+            else {"path": str(Path(args.split).resolve()), "sha256": sha256_file(args.split)},
             "arguments": arguments,
             "environment": environment(),
         },

@@ -283,18 +283,27 @@ class FrameScore:
     scale_ratio: float | None
 
 
+def _gt_mask(gt: np.ndarray, protocol: DepthProtocol) -> tuple[np.ndarray, tuple[int, int, int, int]]:
+    """(mask of evaluated GT pixels inside the crop window, the crop box)."""
+    box = crop_box(gt.shape[0], gt.shape[1], protocol.crop)
+    window = gt[box[0] : box[1], box[2] : box[3]]
+    if protocol.gt_mask == "range":
+        return (window > protocol.min_depth) & (window < protocol.max_depth), box
+    return window > 0, box
+
+
 def evaluated_pixels(gt: np.ndarray, protocol: DepthProtocol) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(rows, cols, gt values) of the GT pixels the protocol evaluates (step 1), in row-major order."""
     if gt.ndim != 2:
         raise InputError(f"GT depth: expected an H x W map, got shape {gt.shape}")
-    r0, r1, c0, c1 = crop_box(gt.shape[0], gt.shape[1], protocol.crop)
-    window = gt[r0:r1, c0:c1]
-    if protocol.gt_mask == "range":
-        keep = (window > protocol.min_depth) & (window < protocol.max_depth)
-    else:
-        keep = window > 0
+    keep, (r0, r1, c0, c1) = _gt_mask(gt, protocol)
     rows, cols = np.nonzero(keep)
-    return rows + r0, cols + c0, window[keep].astype(np.float64)
+    return rows + r0, cols + c0, gt[r0:r1, c0:c1][keep].astype(np.float64)
+
+
+def _positive_and_finite(values: np.ndarray) -> bool:
+    # min and max propagate NaN, so two reductions check everything without temporaries
+    return bool(np.min(values) > 0 and np.max(values) < np.inf)
 
 
 def _sample(
@@ -319,7 +328,7 @@ def prediction_depth_at(
     """Predicted depth (float64, before scaling) at GT pixels (rows, cols) of a GT of ``size`` (step 2)."""
     values = prediction.values
     if prediction.kind == "depth":
-        if not np.all(np.isfinite(values)) or not np.all(values > 0):
+        if not _positive_and_finite(values):
             raise InputError(f"{name}: depth predictions must be finite and > 0 everywhere")
         if values.shape == size:
             return values[rows, cols].astype(np.float64)
@@ -346,10 +355,21 @@ def score_frame(
 ) -> FrameScore:
     """The errors of one frame under ``protocol`` (steps 1-4 of :class:`DepthProtocol`)."""
     name = frame_id or "frame"
-    rows, cols, gt_values = evaluated_pixels(gt, protocol)
+    if gt.ndim != 2:
+        raise InputError(f"{name}: GT depth must be an H x W map, got shape {gt.shape}")
+    if prediction.kind == "depth" and prediction.values.shape == gt.shape:
+        # The common case, with no resize: boolean indexing instead of pixel coordinates (same pixels, same order).
+        if not _positive_and_finite(prediction.values):
+            raise InputError(f"{name}: depth predictions must be finite and > 0 everywhere")
+        keep, (r0, r1, c0, c1) = _gt_mask(gt, protocol)
+        gt_values = gt[r0:r1, c0:c1][keep].astype(np.float64)
+        pred = prediction.values[r0:r1, c0:c1][keep].astype(np.float64)
+    else:
+        rows, cols, gt_values = evaluated_pixels(gt, protocol)
+        pred = prediction_depth_at(prediction, gt.shape, rows, cols, protocol, fx, name)
     if gt_values.size == 0:
         raise InputError(f"{name}: no GT pixels left after the {protocol.name} mask and crop")
-    pred = prediction_depth_at(prediction, gt.shape, rows, cols, protocol, fx, name) * protocol.scale
+    pred = pred * protocol.scale
     ratio = None
     if protocol.median_scaling:
         ratio = float(np.median(gt_values) / np.median(pred))

@@ -19,6 +19,7 @@ from __future__ import annotations
 import hashlib
 import io
 import os
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +27,7 @@ import numpy as np
 from metrics import calib, kitti_png
 from metrics.depth import DepthPrediction, DepthProtocol, gt_depth_from_disparity
 from metrics.errors import InputError
-from metrics.gt_depths_file import load_gt_depths
+from metrics.gt_depths_file import GtDepthsReader
 from metrics.kitti_raw import RawFrame, date_calib_path
 
 PREDICTION_FORMATS = ("auto", "npy", "png", "npz")
@@ -48,15 +49,23 @@ def _read_hashed(path: Path) -> tuple[bytes, str]:
 
 
 def _load_npy(data: bytes, path: Path) -> np.ndarray:
+    """An H x W float array from the bytes of a ``.npy`` file, without copying them."""
+    stream = io.BytesIO(data)
     try:
-        array = np.load(io.BytesIO(data), allow_pickle=False)
+        version = np.lib.format.read_magic(stream)
+        reader = (
+            np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+        )
+        shape, fortran, dtype = reader(stream)
     except (ValueError, OSError, EOFError) as error:
         raise InputError(f"{path}: not a readable .npy ({error})") from None
-    if not isinstance(array, np.ndarray) or array.ndim != 2 or array.dtype.kind != "f":
-        raise InputError(
-            f"{path}: expected an H x W float array, got {getattr(array, 'shape', '?')} {getattr(array, 'dtype', '')}"
-        )
-    return array
+    if len(shape) != 2 or dtype.kind != "f" or dtype.hasobject:
+        raise InputError(f"{path}: expected an H x W float array, got {shape} {dtype}")
+    count = shape[0] * shape[1]
+    if len(data) - stream.tell() != count * dtype.itemsize:
+        raise InputError(f"{path}: {len(data) - stream.tell()} data bytes for a {shape} {dtype} array")
+    array = np.frombuffer(data, dtype=dtype, count=count, offset=stream.tell())
+    return array.reshape(shape, order="F" if fortran else "C")
 
 
 class _Calibrations:
@@ -96,6 +105,11 @@ class GroundTruthSet:
     def fx(self, frame_id: str) -> float | None:
         raise NotImplementedError
 
+    def iter_depths(self) -> Iterator[tuple[str, np.ndarray]]:
+        """(frame id, GT depth) for every frame, in order."""
+        for frame_id in self.frame_ids:
+            yield frame_id, self.depth(frame_id)
+
 
 def _ids_from_split(split: list[RawFrame] | None) -> list[str] | None:
     return None if split is None else [frame.frame_id for frame in split]
@@ -107,29 +121,33 @@ class NpzGroundTruth(GroundTruthSet):
     def __init__(
         self, path: Path, split: list[RawFrame] | None, calib_root: str | os.PathLike | None
     ) -> None:
-        gt = load_gt_depths(path)
+        reader = GtDepthsReader(path)
         ids = _ids_from_split(split)
         if ids is None:
-            if gt.frames is None:
+            if reader.frames is None:
                 raise InputError(
                     f"{path}: the file names no frames; give the split it was made from (--split)"
                 )
-            ids = gt.frames
-        elif len(ids) != len(gt.maps):
-            raise InputError(f"{path}: {len(gt.maps)} maps but the split has {len(ids)} frames")
-        elif gt.frames is not None and gt.frames != ids:
+            ids = reader.frames
+        elif len(ids) != reader.count:
+            raise InputError(f"{path}: {reader.count} maps but the split has {len(ids)} frames")
+        elif reader.frames is not None and reader.frames != ids:
             raise InputError(
-                f"{path}: its frames differ from the split's (first: {gt.frames[0]} vs {ids[0]})"
+                f"{path}: its frames differ from the split's (first: {reader.frames[0]} vs {ids[0]})"
             )
         super().__init__(path, ids)
         self.hashes[path.name] = _sha256(path)
-        self.depth_axis = gt.depth_axis
-        self._maps = dict(zip(ids, gt.maps, strict=True))
-        self._fx = dict(zip(ids, gt.fx, strict=True)) if gt.fx is not None else None
+        self.depth_axis = reader.depth_axis
+        self._reader = reader
+        self._fx = dict(zip(ids, reader.fx, strict=True)) if reader.fx is not None else None
         self._calib = _Calibrations(calib_root, self.hashes)
 
     def depth(self, frame_id: str) -> np.ndarray:
-        return self._maps[frame_id]
+        index = self.frame_ids.index(frame_id)
+        return next(m for i, m in enumerate(self._reader.iter_maps()) if i == index)
+
+    def iter_depths(self) -> Iterator[tuple[str, np.ndarray]]:
+        yield from zip(self.frame_ids, self._reader.iter_maps(), strict=True)
 
     def fx(self, frame_id: str) -> float | None:
         return self._fx[frame_id] if self._fx is not None else self._calib.fx(frame_id)

@@ -10,6 +10,7 @@ import numpy as np
 from metrics.depth import DepthProtocol, FrameScore, mean_errors, score_frame
 from metrics.depth_inputs import GroundTruthSet, PredictionSet
 from metrics.errors import InputError
+from metrics.prefetch import prefetch
 
 
 @dataclass(frozen=True)
@@ -41,7 +42,10 @@ def score_depth_sets(
     protocol: DepthProtocol,
     progress: Callable[[Iterable[str]], Iterable[str]] = _identity,
 ) -> DepthResult:
-    """Score every GT frame; a prediction missing for any of them, or GT of the wrong depth axis, is an error."""
+    """Score every GT frame; a prediction missing for any of them, or GT of the wrong depth axis, is an error.
+
+    GT maps and predictions are read (and hashed) on two background threads, one frame ahead or more.
+    """
     if gt.depth_axis is not None and gt.depth_axis != protocol.gt_depth_axis:
         raise InputError(
             f"{gt.path}: GT depth axis is {gt.depth_axis} but protocol {protocol.name} expects "
@@ -53,9 +57,13 @@ def score_depth_sets(
         raise InputError(
             f"{predictions.path}: no prediction for {len(missing)} of {len(gt.frame_ids)} frames: {shown}"
         )
+    frames = prefetch(gt.iter_depths())
+    loaded = prefetch(predictions.load(frame_id) for frame_id in gt.frame_ids)
     scores = []
     for frame_id in progress(gt.frame_ids):
-        prediction = predictions.load(frame_id)
+        gt_id, depth = next(frames)
+        assert gt_id == frame_id, (gt_id, frame_id)
+        prediction = next(loaded)
         fx = gt.fx(frame_id) if prediction.kind == "disparity" else None
-        scores.append(score_frame(gt.depth(frame_id), prediction, protocol, fx, frame_id))
+        scores.append(score_frame(depth, prediction, protocol, fx, frame_id))
     return DepthResult(protocol, scores, mean_errors([s.errors for s in scores]))

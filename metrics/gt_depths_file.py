@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 import pickle
 import zipfile
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO
@@ -96,3 +97,70 @@ def load_gt_depths(path: str | os.PathLike) -> GtDepths:
         if values is not None and len(values) != len(maps):
             raise InputError(f"{path}: {len(values)} {name} for {len(maps)} maps")
     return GtDepths(maps, frames, axis, fx)
+
+
+def _read_header(stream) -> tuple[tuple[int, ...], bool, np.dtype]:
+    version = np.lib.format.read_magic(stream)
+    if version == (1, 0):
+        return np.lib.format.read_array_header_1_0(stream)
+    return np.lib.format.read_array_header_2_0(stream)
+
+
+class GtDepthsReader:
+    """A ``gt_depths.npz`` opened lazily: metadata at once, maps one at a time in file order.
+
+    A one-size file (N x H x W float array) is decompressed frame by frame, so scoring can start before the
+    whole file is inflated and memory stays at one map; a mixed-size (pickled) file is loaded whole.
+    """
+
+    def __init__(self, path: str | os.PathLike) -> None:
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise InputError(f"{self.path}: file not found")
+        if not zipfile.is_zipfile(self.path):
+            raise InputError(f"{self.path}: not a readable npz (not a zip archive)")
+        try:
+            with zipfile.ZipFile(self.path) as archive, archive.open("data.npy") as member:
+                self._shape, self._fortran, self._dtype = _read_header(member)
+        except KeyError:
+            raise InputError(f"{self.path}: no 'data' array (not a gt_depths.npz)") from None
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as error:
+            raise InputError(
+                f"{self.path}: not a readable npz ({error.__class__.__name__}: {error})"
+            ) from None
+        self.stacked = not self._dtype.hasobject and not self._fortran
+        if self.stacked and (len(self._shape) != 3 or self._dtype.kind != "f"):
+            raise InputError(
+                f"{self.path}: 'data' is {self._shape} {self._dtype}, expected N x H x W floats or N maps"
+            )
+        with np.load(self.path, allow_pickle=False) as archive:
+            self.frames = [str(f) for f in archive["frames"]] if "frames" in archive.files else None
+            self.depth_axis = str(archive["depth_axis"]) if "depth_axis" in archive.files else None
+            self.fx = [float(v) for v in archive["fx"]] if "fx" in archive.files else None
+        self._maps: list[np.ndarray] | None = None
+        if not self.stacked:
+            self._maps = load_gt_depths(self.path).maps
+        self.count = self._shape[0] if self.stacked else len(self._maps)
+        for name, values in (("frames", self.frames), ("fx", self.fx)):
+            if values is not None and len(values) != self.count:
+                raise InputError(f"{self.path}: {len(values)} {name} for {self.count} maps")
+
+    def iter_maps(self) -> Iterator[np.ndarray]:
+        """Every map in file order (read-only float arrays)."""
+        if self._maps is not None:
+            yield from self._maps
+            return
+        height, width = self._shape[1], self._shape[2]
+        size = height * width * self._dtype.itemsize
+        try:
+            with zipfile.ZipFile(self.path) as archive, archive.open("data.npy") as member:
+                _read_header(member)
+                for index in range(self.count):
+                    data = member.read(size)
+                    if len(data) != size:
+                        raise InputError(f"{self.path}: 'data' ends inside map {index}")
+                    yield np.frombuffer(data, dtype=self._dtype).reshape(height, width)
+        except (OSError, zipfile.BadZipFile) as error:
+            raise InputError(
+                f"{self.path}: cannot read 'data' ({error.__class__.__name__}: {error})"
+            ) from None

@@ -130,13 +130,13 @@ def run(args) -> int:
                 "path": str(Path(args.gt).resolve()),
                 "kind": gt.kind,
                 "digest": digest_of_hashes(gt.hashes),
-                "files": gt.hashes,
+                "files": dict(sorted(gt.hashes.items())),
             },
             "predictions": {
                 "path": str(Path(args.pred).resolve()),
                 "kind": predictions.kind,
                 "digest": digest_of_hashes(predictions.hashes),
-                "files": predictions.hashes,
+                "files": dict(sorted(predictions.hashes.items())),
             },
             "split": None
             if not args.split

@@ -47,3 +47,39 @@ def test_bad_gt_files(tmp_path):
     save_gt_depths(tmp_path / "short.npz", [np.ones((2, 2))] * 2, ["only-one-id", "x"], fx=[1.0])
     with pytest.raises(InputError, match="1 fx for 2 maps"):
         load_gt_depths(tmp_path / "short.npz")
+
+
+def test_reader_streams_the_same_maps_as_a_full_load(tmp_path):
+    from metrics.gt_depths_file import GtDepthsReader
+
+    rng = np.random.default_rng(0)
+    maps = [rng.random((5, 6)).astype(np.float32) for _ in range(4)]
+    save_gt_depths(tmp_path / "one_size.npz", maps, list("abcd"), "camera-z", [1.0, 2.0, 3.0, 4.0])
+    save_gt_depths(tmp_path / "mixed.npz", maps[:2] + [np.ones((3, 3), np.float32)])
+    for name, count in (("one_size.npz", 4), ("mixed.npz", 3)):
+        reader = GtDepthsReader(tmp_path / name)
+        streamed = list(reader.iter_maps())
+        loaded = load_gt_depths(tmp_path / name).maps
+        assert reader.count == len(streamed) == count
+        for a, b in zip(streamed, loaded, strict=True):
+            np.testing.assert_array_equal(a, b)
+    assert GtDepthsReader(tmp_path / "one_size.npz").stacked and not GtDepthsReader(tmp_path / "mixed.npz").stacked
+    assert GtDepthsReader(tmp_path / "one_size.npz").frames == list("abcd")
+
+
+def test_reader_reports_a_truncated_map(tmp_path):
+    from metrics.gt_depths_file import GtDepthsReader
+
+    # A header claiming 3 maps of 4 x 4 followed by data for two and a half.
+    header = {"descr": "<f4", "fortran_order": False, "shape": (3, 4, 4)}
+    import io
+    import zipfile
+
+    body = io.BytesIO()
+    np.lib.format.write_array_header_1_0(body, header)
+    body.write(np.ones(40, np.float32).tobytes())
+    with zipfile.ZipFile(tmp_path / "cut.npz", "w") as archive:
+        archive.writestr("data.npy", body.getvalue())
+    reader = GtDepthsReader(tmp_path / "cut.npz")
+    with pytest.raises(InputError, match="ends inside map 2"):
+        list(reader.iter_maps())

@@ -8,6 +8,7 @@ so results of frame shards merge exactly (:meth:`FolderScore.merge`).
 from __future__ import annotations
 
 import hashlib
+import multiprocessing
 import os
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor
@@ -220,7 +221,11 @@ def score_folder(
     else:
         size = max(1, min(8, len(frame_ids) // (workers * 4)))
         chunks = [frame_ids[i : i + size] for i in range(0, len(frame_ids), size)]
-        with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker) as pool:
+        # Not fork: forking a process whose OpenMP/torch thread pools are running (a model was used in the
+        # same process) can deadlock the children. The fork server starts clean and preloads this module.
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload([__name__])
+        with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_init_worker) as pool:
             for chunk_results in pool.map(_score_chunk, [job] * len(chunks), chunks):
                 for item in chunk_results:
                     results.append(item)

@@ -287,3 +287,13 @@ def test_python_api_scores_arrays_like_their_png_files(example):
     table = score.to_dataframe()
     assert list(table.index) == ["000000", "000001", "000002", "000003"]
     assert table.loc["000001", "disp_occ_0:err_all"] == counts["disp_occ_0"][8]
+
+
+def test_parallel_scoring_in_a_process_whose_torch_threads_have_run(example):
+    """Forked workers of a process with a live OpenMP pool can deadlock; the scorer must not fork it."""
+    torch = pytest.importorskip("torch")
+    torch.set_num_threads(2)
+    assert float((torch.ones(256, 256) @ torch.ones(256, 256)).sum()) == 256.0**3
+    gt, pred, tmp = example
+    assert _score(gt, pred, tmp / "out", "--workers", "2") == 0
+    assert (tmp / "out" / "devkit" / "stats_scene_flow_occ.txt").is_file()

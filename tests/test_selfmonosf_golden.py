@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from conftest import shared_path
+from tests.conftest import shared_path
 
 from adapters.kitti_frames import load_pair
 from adapters.selfmonosf.adapter import SelfMonoSFAdapter, prediction_from_outputs

@@ -8,6 +8,7 @@ so results of frame shards merge exactly (:meth:`FolderScore.merge`).
 from __future__ import annotations
 
 import hashlib
+import multiprocessing
 import os
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor
@@ -220,7 +221,11 @@ def score_folder(
     else:
         size = max(1, min(8, len(frame_ids) // (workers * 4)))
         chunks = [frame_ids[i : i + size] for i in range(0, len(frame_ids), size)]
-        with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker) as pool:
+        # Never fork: a parent that already ran OpenCV (a baseline predicted in the same process) holds
+        # its thread pool, and cv2.setNumThreads in a forked child then deadlocks.
+        method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+        context = multiprocessing.get_context(method)
+        with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_init_worker) as pool:
             for chunk_results in pool.map(_score_chunk, [job] * len(chunks), chunks):
                 for item in chunk_results:
                     results.append(item)

@@ -7,6 +7,8 @@ only over pixels where the prediction is valid ("est"), so they do not depend on
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 
 import cv2
 import numpy as np
@@ -303,3 +305,20 @@ def test_stereo_without_right_images_is_a_one_line_error(tmp_path, capsys):
     assert "image_3/000000_10.png: file not found" in capsys.readouterr().err
     # The monocular baselines never read image_3.
     assert predict("opencv-flow", data, tmp_path / "f") == 0
+
+
+def test_parallel_scoring_after_opencv_ran_in_the_same_process(tmp_path):
+    """A runner predicts with OpenCV, then scores with workers: forked workers used to deadlock there."""
+    script = f"""
+import sys
+from bench.cli import main
+from bench.synthetic_scene import make_scene_flow_dataset
+data, pred = {str(tmp_path / "data")!r}, {str(tmp_path / "pred")!r}
+make_scene_flow_dataset(data, n_frames=2, height=40, width=120)
+assert main(["predict", "--adapter", "opencv-stereo", "--data", data, "--out", pred]) == 0
+sys.exit(main(["score", data, pred, "--out", {str(tmp_path / "score")!r}, "--workers", "2", "--quiet"]))
+"""
+    # A deadlock would hang the suite; the subprocess turns it into a failure instead.
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=180)
+    assert done.returncode == 0, done.stderr
+    assert json.loads((tmp_path / "score" / "metrics.json").read_text())["frames"] == ["000000", "000001"]

@@ -221,10 +221,12 @@ def score_folder(
     else:
         size = max(1, min(8, len(frame_ids) // (workers * 4)))
         chunks = [frame_ids[i : i + size] for i in range(0, len(frame_ids), size)]
-        # Not fork: forking a process whose OpenMP/torch thread pools are running (a model was used in the
-        # same process) can deadlock the children. The fork server starts clean and preloads this module.
-        context = multiprocessing.get_context("forkserver")
-        context.set_forkserver_preload([__name__])
+        # Never fork: a parent whose OpenMP / torch / OpenCV thread pools have run (a model or baseline
+        # predicted in the same process) can deadlock forked children. A fork server starts clean.
+        method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+        context = multiprocessing.get_context(method)
+        if method == "forkserver":
+            context.set_forkserver_preload([__name__])
         with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_init_worker) as pool:
             for chunk_results in pool.map(_score_chunk, [job] * len(chunks), chunks):
                 for item in chunk_results:

@@ -46,6 +46,7 @@ def test_registry_requires_a_checkpoint_and_known_options(checkpoint):
     [
         ({"warp_mask_threshold": 1.5}, r"warp_mask_threshold=1\.5: expected a number in \(0, 1\]"),
         ({"warp_mask_threshold": "high"}, "warp_mask_threshold='high'"),
+        ({"warp_mask_threshold": True}, "warp_mask_threshold=True"),
         ({"backend": "tensorrt"}, "backend='tensorrt': expected one of torch, onnx"),
         ({"precision": "fp16"}, "precision='fp16': this adapter runs fp32 only"),
         ({"threads": 0}, "threads=0: expected a positive integer"),

@@ -125,8 +125,11 @@ def official_run(demo_pair, random_checkpoint):
     return arrays
 
 
-@pytest.mark.parametrize("key", COARSEST_KEYS + ("dbg_pyramid_l1_4",))
+@pytest.mark.parametrize("key", EXACT_KEYS + COARSEST_KEYS + ("dbg_pyramid_l1_4",))
 def test_official_threshold_matches_official_golden_at_the_coarsest_level(official_run, key):
     """Threshold 1.0: only level-0 outputs (index 4, no warping involved) are reproducible (pitfall 2)."""
     golden = np.load(shared_path("reference", "selfmonosf", "golden_000139_official.npz"))
-    assert relative_to_max(official_run[key], golden[key]) <= REL_TOL
+    if key in EXACT_KEYS:
+        np.testing.assert_array_equal(official_run[key], golden[key])
+    else:
+        assert relative_to_max(official_run[key], golden[key]) <= REL_TOL

@@ -42,6 +42,8 @@ def load_network(
 
 def check_threshold(value) -> float:
     """A warp-mask threshold must be a number in (0, 1] (1.0 = official, 0.999 = robust)."""
+    if isinstance(value, bool):
+        raise InputError(f"warp_mask_threshold={value!r}: expected a number in (0, 1]")
     try:
         threshold = float(value)
     except (TypeError, ValueError):

@@ -57,7 +57,14 @@ class SceneFlowWarp(nn.Module):
         super().__init__()
         self.mask_threshold = float(mask_threshold)
 
-    def forward(self, x, scene_flow, disp, k, input_size: tuple[int, int]) -> torch.Tensor:
+    def forward(
+        self,
+        x: torch.Tensor,
+        scene_flow: torch.Tensor,
+        disp: torch.Tensor,
+        k: torch.Tensor,
+        input_size: tuple[int, int],
+    ) -> torch.Tensor:
         return warp_by_scene_flow(x, scene_flow, disp, k, input_size, self.mask_threshold)
 
     def extra_repr(self) -> str:

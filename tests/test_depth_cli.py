@@ -129,6 +129,14 @@ def test_gt_depth_on_raw_tiny_without_scans_fails_cleanly(capsys, tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_gt_depth_bad_split_writes_nothing(capsys, tmp_path, raw_root):
+    split = tmp_path / "bad_split.txt"
+    split.write_text("2011_09_26/2011_09_26_drive_0005_sync ten l\n")
+    out = tmp_path / "gt.npz"
+    code, _, err = _run(capsys, "gt-depth", raw_root, "--split", split, "--out", out)
+    assert code == 2 and "bad_split.txt: line 1" in err and not out.exists()
+
+
 def test_kitti_2015_on_real_frames_and_real_predictions(capsys, tmp_path):
     out = tmp_path / "result"
     pred = shared_path("kitti", "predictions", "unknown_dense_stereo")

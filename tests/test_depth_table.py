@@ -6,7 +6,15 @@ from metrics.depth import EIGEN
 from reports.depth_table import render_latex, render_markdown
 
 RESULT = {
-    "metrics": {"abs_rel": 0.10649, "sq_rel": 0.9, "rmse": 4.7714, "rmse_log": 0.2, "a1": 0.8675, "a2": 0.96, "a3": 0.9881},
+    "metrics": {
+        "abs_rel": 0.10649,
+        "sq_rel": 0.9,
+        "rmse": 4.7714,
+        "rmse_log": 0.2,
+        "a1": 0.8675,
+        "a2": 0.96,
+        "a3": 0.9881,
+    },
     "frames": ["a", "b"],
     "protocol": EIGEN.card(),
     "protocol_summary": EIGEN.summary(),

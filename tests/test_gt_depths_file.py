@@ -63,7 +63,10 @@ def test_reader_streams_the_same_maps_as_a_full_load(tmp_path):
         assert reader.count == len(streamed) == count
         for a, b in zip(streamed, loaded, strict=True):
             np.testing.assert_array_equal(a, b)
-    assert GtDepthsReader(tmp_path / "one_size.npz").stacked and not GtDepthsReader(tmp_path / "mixed.npz").stacked
+    assert (
+        GtDepthsReader(tmp_path / "one_size.npz").stacked
+        and not GtDepthsReader(tmp_path / "mixed.npz").stacked
+    )
     assert GtDepthsReader(tmp_path / "one_size.npz").frames == list("abcd")
 
 

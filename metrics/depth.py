@@ -225,7 +225,7 @@ EIGEN_SELFMONOSF = DepthProtocol(
     scale=1.0,
     resize="align-corners",
     baseline=0.54,
-    focal="P_rect_02[0,0] of the date's calib_cam_to_cam",
+    focal="P_rect_02[0,0] of the date's calib_cam_to_cam (disparity predictions only)",
 )
 
 KITTI_2015 = DepthProtocol(
@@ -309,8 +309,6 @@ def _positive_and_finite(values: np.ndarray) -> bool:
 def _sample(
     quantity: np.ndarray, size: tuple[int, int], rows: np.ndarray, cols: np.ndarray, resize: str
 ) -> np.ndarray:
-    if quantity.shape == size:
-        return quantity[rows, cols].astype(np.float64)
     if resize == "cv2-linear":
         return resize_cv2_linear(quantity, size[0], size[1])[rows, cols].astype(np.float64)
     return sample_align_corners(quantity, size, rows, cols)

@@ -125,6 +125,19 @@ def test_median_scaling_makes_the_result_scale_free():
     assert b.scale_ratio == pytest.approx(2.0 / 7.5)
 
 
+@pytest.mark.parametrize("protocol", [EIGEN, EIGEN_SELFMONOSF, KITTI_2015])
+def test_same_size_fast_path_equals_the_pixel_coordinate_path(protocol):
+    rng = np.random.default_rng(3)
+    gt = np.where(rng.random((37, 53)) < 0.3, rng.uniform(0.5, 100, (37, 53)), 0.0)
+    pred = rng.uniform(1, 90, (37, 53))
+    rows, cols, gt_values = evaluated_pixels(gt, protocol)
+    values = prediction_depth_at(DepthPrediction(pred), gt.shape, rows, cols, protocol)
+    if protocol.median_scaling:
+        values = values * (np.median(gt_values) / np.median(values))
+    expected = depth_errors(gt_values, np.clip(values, protocol.min_depth, protocol.max_depth))
+    assert score_frame(gt, DepthPrediction(pred), protocol).errors == expected
+
+
 def test_eigen_resizes_inverse_depth_with_cv2_linear():
     # depth [4, 2] -> inverse [0.25, 0.5] -> cv2 to width 4 at x = -0.25, 0.25, 0.75, 1.25 (clamped)
     # -> [0.25, 0.3125, 0.4375, 0.5] -> depth [4, 3.2, 16/7, 2]

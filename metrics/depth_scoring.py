@@ -60,10 +60,15 @@ def score_depth_sets(
     frames = prefetch(gt.iter_depths())
     loaded = prefetch(predictions.load(frame_id) for frame_id in gt.frame_ids)
     scores = []
-    for frame_id in progress(gt.frame_ids):
-        gt_id, depth = next(frames)
-        assert gt_id == frame_id, (gt_id, frame_id)
-        prediction = next(loaded)
-        fx = gt.fx(frame_id) if prediction.kind == "disparity" else None
-        scores.append(score_frame(depth, prediction, protocol, fx, frame_id))
+    try:
+        for frame_id in progress(gt.frame_ids):
+            gt_id, depth = next(frames)
+            if gt_id != frame_id:  # iter_depths must follow frame_ids
+                raise RuntimeError(f"GT stream out of order: {gt_id} for {frame_id}")
+            prediction = next(loaded)
+            fx = gt.fx(frame_id) if prediction.kind == "disparity" else None
+            scores.append(score_frame(depth, prediction, protocol, fx, frame_id))
+    finally:
+        frames.close()  # stops the reader threads at once, also when a frame fails
+        loaded.close()
     return DepthResult(protocol, scores, mean_errors([s.errors for s in scores]))

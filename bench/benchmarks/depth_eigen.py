@@ -69,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--protocol", default="eigen", choices=("eigen", "eigen-selfmonosf"))
     parser.add_argument(
-        "--workdir", help="keep the synthetic set here (default: a temporary folder, removed)"
+        "--workdir", help="keep and reuse the synthetic set here (default: a temporary folder, removed)"
     )
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args(argv)
@@ -79,11 +79,14 @@ def main(argv: list[str] | None = None) -> int:
 
     root = Path(args.workdir) if args.workdir else Path(tempfile.mkdtemp(prefix="depth-bench-"))
     try:
-        start = time.perf_counter()
-        gt_file, pred_dir = make_dataset(root, args.frames)
-        print(
-            f"synthetic set: {args.frames} frames {HEIGHT}x{WIDTH} in {time.perf_counter() - start:.1f} s ({root})"
-        )
+        gt_file, pred_dir = root / "gt_depths.npz", root / "pred"
+        if gt_file.is_file() and len(list(pred_dir.glob("*.npy"))) == args.frames:
+            print(f"synthetic set: reusing {root}")
+        else:
+            start = time.perf_counter()
+            gt_file, pred_dir = make_dataset(root, args.frames)
+            elapsed = time.perf_counter() - start
+            print(f"synthetic set: {args.frames} frames {HEIGHT}x{WIDTH} in {elapsed:.1f} s ({root})")
         extra = ["--gt-depth-axis", "lidar-x"] if args.protocol == "eigen-selfmonosf" else []
         times, cpu = [], []
         for _ in range(args.repeat):

@@ -169,6 +169,34 @@ def test_kitti_2015_on_real_frames_and_real_predictions(capsys, tmp_path):
     assert r"\toprule" in (out / "table.tex").read_text()
 
 
+def test_kitti_2015_with_noc_gt_is_recorded_in_the_card(capsys, tmp_path):
+    pred = shared_path("kitti", "predictions", "unknown_dense_stereo")
+    pixels = {}
+    for folder in ("disp_occ_0", "disp_noc_0"):
+        out = tmp_path / folder
+        argv = [
+            "score-depth",
+            _training(),
+            pred,
+            "--protocol",
+            "kitti-2015",
+            "--out",
+            out,
+            "--gt-disparity",
+            folder,
+        ]
+        assert _run(capsys, *argv)[0] == 0
+        result = json.loads((out / "metrics.json").read_text())
+        assert result["protocol"]["gt_disparity"] == folder
+        assert result["protocol"]["modified"] == ([] if folder == "disp_occ_0" else ["gt_disparity"])
+        pixels[folder] = result["pixels"]
+    expected = sum(
+        int(kitti_png.read_disparity(_training("disp_noc_0", f"{f}_10.png"))[1].sum())
+        for f in RAW_OF_TRAINING
+    )
+    assert pixels["disp_noc_0"] == expected < pixels["disp_occ_0"]  # noc leaves out the occluded pixels
+
+
 def test_predict_npz_disparities_score_like_the_pngs(capsys, tmp_path):
     pngs = shared_path("kitti", "predictions", "unknown_dense_stereo")
     npz = tmp_path / "npz"

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import argparse
+
 NAME = "gt-depth"
 HELP = "project KITTI raw velodyne scans of a split into a gt_depths.npz that monodepth2's evaluation loads"
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "raw_root",
         metavar="RAW_ROOT",
@@ -24,7 +26,7 @@ def add_arguments(parser) -> None:
     )
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     import io
 
     from bench.atomic import atomic_write_bytes

@@ -2,13 +2,20 @@
 
 from __future__ import annotations
 
+import argparse
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from metrics.depth import DepthProtocol
+    from metrics.depth_scoring import DepthResult
+
 NAME = "score-depth"
 HELP = (
     "score depth predictions against GT depth (Eigen / KITTI 2015 protocols); writes metrics.json and tables"
 )
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "gt",
         metavar="GT",
@@ -56,7 +63,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--label", help="row label in the tables (default: the PRED folder name)")
 
 
-def _protocol(args):
+def _protocol(args: argparse.Namespace) -> DepthProtocol:
     from metrics.depth import get_protocol
 
     changes = {
@@ -83,7 +90,7 @@ def _protocol(args):
     return protocol.vary(**changes) if changes else protocol
 
 
-def _per_frame_csv(result) -> str:
+def _per_frame_csv(result: DepthResult) -> str:
     from metrics.depth import METRIC_NAMES
 
     lines = [",".join(("frame", "pixels", "scale_ratio") + METRIC_NAMES)]
@@ -97,7 +104,7 @@ def _per_frame_csv(result) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     import json
     from pathlib import Path
 

@@ -1,16 +1,22 @@
-"""The built-in adapters, as data: the registry imports a factory only when it is used."""
+"""The built-in adapters, as data: the registry imports a factory only when it is used.
+
+Each adapter family lists its specs in its own ``specs.py``; this file only gathers them.
+"""
 
 from __future__ import annotations
 
+from adapters.baselines.specs import SPECS as _BASELINES
 from adapters.registry import AdapterSpec
+from adapters.reported.specs import SPECS as _REPORTED
+from adapters.selfmonosf.specs import SPECS as _SELFMONOSF
 
-BUILTIN: list[AdapterSpec] = [
-    AdapterSpec(
-        name="folder",
-        kind="folder",
-        task="scene-flow",
-        description="Existing predictions in KITTI submission format (disp_0/, disp_1/, flow/), e.g. published outputs.",
-        factory="adapters.folder:FolderAdapter",
-        options={"path": "required; the prediction folder"},
-    ),
-]
+FOLDER = AdapterSpec(
+    name="folder",
+    kind="folder",
+    task="scene-flow",
+    description="Existing predictions in KITTI submission format (disp_0/, disp_1/, flow/), e.g. published outputs.",
+    factory="adapters.folder:FolderAdapter",
+    options={"path": "required; the prediction folder"},
+)
+
+BUILTIN: list[AdapterSpec] = [FOLDER, *_SELFMONOSF, *_BASELINES, *_REPORTED]

@@ -18,7 +18,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--frames", help="frame numbers to run, e.g. 0-99,150 (default: all)")
     parser.add_argument("--threads", type=int, default=None, help="compute threads (default: all cores)")
     parser.add_argument("--backend", choices=("torch", "onnx"), help="model backend, if the adapter has one")
-    parser.add_argument("--precision", choices=("fp32", "bf16"), help="model precision, if the adapter has one")
+    parser.add_argument(
+        "--precision", choices=("fp32", "bf16"), help="model precision, if the adapter has one"
+    )
 
 
 def run(args) -> int:
@@ -37,6 +39,8 @@ def run(args) -> int:
     for flag in ("backend", "precision"):
         if getattr(args, flag) is not None:
             options[flag] = getattr(args, flag)
+    if args.threads and "threads" in registry.get_spec(args.adapter).options:
+        options.setdefault("threads", args.threads)  # adapters with own thread pools (onnxruntime) get it too
     adapter = registry.create(args.adapter, checkpoint=args.checkpoint, **options)
     frames = parse_frame_spec(args.frames, list_frames(args.data))
     with atomic_output_dir(args.out) as staging:

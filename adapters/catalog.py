@@ -14,3 +14,7 @@ BUILTIN: list[AdapterSpec] = [
         options={"path": "required; the prediction folder"},
     ),
 ]
+
+from adapters.selfmonosf_variants.specs import SPECS as _SELFMONOSF_VARIANTS  # noqa: E402
+
+BUILTIN += _SELFMONOSF_VARIANTS

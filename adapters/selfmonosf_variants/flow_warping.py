@@ -27,15 +27,21 @@ def base_grid(batch: int, height: int, width: int, like: torch.Tensor) -> torch.
     return torch.cat([grid_u.expand(batch, 1, height, width), grid_v.expand(batch, 1, height, width)], dim=1)
 
 
-def warp_by_flow(x: torch.Tensor, flow: torch.Tensor, mask_threshold: float = OFFICIAL_MASK_THRESHOLD) -> torch.Tensor:
+def warp_by_flow(
+    x: torch.Tensor, flow: torch.Tensor, mask_threshold: float = OFFICIAL_MASK_THRESHOLD
+) -> torch.Tensor:
     """Backward-warp ``x`` by ``flow`` (B x 2 x h x w, pixels [u, v]); see the module docstring."""
     if x.dim() != 4 or flow.dim() != 4 or flow.shape[1] != 2 or flow.shape[2:] != x.shape[2:]:
-        raise ValueError(f"warp_by_flow expects x B x C x h x w and flow B x 2 x h x w, got {tuple(x.shape)}, {tuple(flow.shape)}")
+        raise ValueError(
+            f"warp_by_flow expects x B x C x h x w and flow B x 2 x h x w, got {tuple(x.shape)}, {tuple(flow.shape)}"
+        )
     b, _, h, w = x.shape
     offset = torch.cat([flow[:, 0:1] * 2 / max(w - 1, 1), flow[:, 1:2] * 2 / max(h - 1, 1)], dim=1)
     grid = (base_grid(b, h, w, x) + offset).permute(0, 2, 3, 1)
     warped = F.grid_sample(x, grid, mode="bilinear", padding_mode="zeros", align_corners=True)
-    coverage = F.grid_sample(torch.ones_like(x[:, 0:1]), grid, mode="bilinear", padding_mode="zeros", align_corners=True)
+    coverage = F.grid_sample(
+        torch.ones_like(x[:, 0:1]), grid, mode="bilinear", padding_mode="zeros", align_corners=True
+    )
     return warped * (coverage >= mask_threshold).to(x.dtype)
 
 

@@ -22,5 +22,10 @@ def finest_first(
 ) -> dict[str, list[torch.Tensor]]:
     """Reverse per-level estimates (coarsest first) and resize estimate i, bilinearly with align_corners=True
     and without value scaling, to the size of entry i of the finest-first pyramid [image, 1/2, 1/4, ...]."""
-    sizes = [(int(input_size[0]), int(input_size[1]))] + [(int(f.shape[2]), int(f.shape[3])) for f in pyramid[::-1]]
-    return {name: [resize_as(v, *sizes[i]) for i, v in enumerate(values[::-1])] for name, values in estimates.items()}
+    sizes = [(int(input_size[0]), int(input_size[1]))] + [
+        (int(f.shape[2]), int(f.shape[3])) for f in pyramid[::-1]
+    ]
+    return {
+        name: [resize_as(v, *sizes[i]) for i, v in enumerate(values[::-1])]
+        for name, values in estimates.items()
+    }

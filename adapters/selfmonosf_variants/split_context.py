@@ -24,7 +24,13 @@ from adapters.selfmonosf.layers import (
     conv,
     conv_stack,
 )
-from adapters.selfmonosf.network import CORRELATION_CHANNELS, DECODER_FEATURE, NUM_LEVELS, QUANTITIES, resize_as
+from adapters.selfmonosf.network import (
+    CORRELATION_CHANNELS,
+    DECODER_FEATURE,
+    NUM_LEVELS,
+    QUANTITIES,
+    resize_as,
+)
 from adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD, SceneFlowWarp
 from adapters.selfmonosf_variants.pwc_common import cost_volume, finest_first
 from adapters.selfmonosf_variants.two_pass import two_pass_forward
@@ -40,7 +46,9 @@ class SeparateContextNetworks(nn.Module):
 
     def __init__(self, sf_in: int, dp_in: int, channels: Sequence[int]) -> None:
         super().__init__()
-        self.convs_sf = nn.Sequential(*conv_stack(sf_in, channels, CONTEXT_DILATIONS), conv(channels[-1], 3, relu=False))
+        self.convs_sf = nn.Sequential(
+            *conv_stack(sf_in, channels, CONTEXT_DILATIONS), conv(channels[-1], 3, relu=False)
+        )
         self.convs_dp = nn.Sequential(
             *conv_stack(dp_in, channels, CONTEXT_DILATIONS), conv(channels[-1], 1, relu=False), nn.Sigmoid()
         )
@@ -64,7 +72,9 @@ class MonoSceneFlowSplitContext(nn.Module):
             self.flow_estimators.append(SceneFlowDecoder(CORRELATION_CHANNELS + channels + extra))
             if level > 0:
                 self.upconv_layers.append(UpConv(DECODER_FEATURE, DECODER_FEATURE))
-        self.context_networks = SeparateContextNetworks(DECODER_FEATURE + 3, DECODER_FEATURE + 1, SPLIT_BASE_CONTEXT_CHANNELS)
+        self.context_networks = SeparateContextNetworks(
+            DECODER_FEATURE + 3, DECODER_FEATURE + 1, SPLIT_BASE_CONTEXT_CHANNELS
+        )
 
     @property
     def mask_threshold(self) -> float:
@@ -90,15 +100,23 @@ class MonoSceneFlowSplitContext(nn.Module):
                 x1_out, x2_out = upconv(x1_out), upconv(x2_out)
                 x2_warp = self.warping_layer_sf(x2, flow_f, disp_l1, k_t, input_size)
                 x1_warp = self.warping_layer_sf(x1, flow_b, disp_l2, k_t1, input_size)
-                x1_out, res_f, disp_l1 = decoder(torch.cat([cost_volume(x1, x2_warp), x1, x1_out, flow_f, disp_l1], 1))
-                x2_out, res_b, disp_l2 = decoder(torch.cat([cost_volume(x2, x1_warp), x2, x2_out, flow_b, disp_l2], 1))
+                x1_out, res_f, disp_l1 = decoder(
+                    torch.cat([cost_volume(x1, x2_warp), x1, x1_out, flow_f, disp_l1], 1)
+                )
+                x2_out, res_b, disp_l2 = decoder(
+                    torch.cat([cost_volume(x2, x1_warp), x2, x2_out, flow_b, disp_l2], 1)
+                )
                 flow_f, flow_b = flow_f + res_f, flow_b + res_b
             if level < NUM_LEVELS - 1:
                 disp_l1 = torch.sigmoid(disp_l1) * DISP_SCALE
                 disp_l2 = torch.sigmoid(disp_l2) * DISP_SCALE
             else:
-                ctx_f, disp_l1 = self.context_networks(torch.cat([x1_out, flow_f], 1), torch.cat([x1_out, disp_l1], 1))
-                ctx_b, disp_l2 = self.context_networks(torch.cat([x2_out, flow_b], 1), torch.cat([x2_out, disp_l2], 1))
+                ctx_f, disp_l1 = self.context_networks(
+                    torch.cat([x1_out, flow_f], 1), torch.cat([x1_out, disp_l1], 1)
+                )
+                ctx_b, disp_l2 = self.context_networks(
+                    torch.cat([x2_out, flow_b], 1), torch.cat([x2_out, disp_l2], 1)
+                )
                 flow_f, flow_b = flow_f + ctx_f, flow_b + ctx_b
             for name, value in zip(QUANTITIES, (flow_f, flow_b, disp_l1, disp_l2), strict=True):
                 estimates[name].append(value)

@@ -85,7 +85,9 @@ class MonoSceneFlowSplitLast(nn.Module):
             if level > 0:
                 self.upconv_layers_sf.append(UpConv(BRANCH_FEATURE, BRANCH_FEATURE))
                 self.upconv_layers_dp.append(UpConv(BRANCH_FEATURE, BRANCH_FEATURE))
-        self.context_networks = SeparateContextNetworks(BRANCH_FEATURE + 3, BRANCH_FEATURE + 1, SPLIT_CONTEXT_CHANNELS)
+        self.context_networks = SeparateContextNetworks(
+            BRANCH_FEATURE + 3, BRANCH_FEATURE + 1, SPLIT_CONTEXT_CHANNELS
+        )
 
     @property
     def mask_threshold(self) -> float:
@@ -123,8 +125,12 @@ class MonoSceneFlowSplitLast(nn.Module):
                 dp_f = torch.sigmoid(dp_f) * DISP_SCALE
                 dp_b = torch.sigmoid(dp_b) * DISP_SCALE
             else:
-                ctx_f, dp_f = self.context_networks(torch.cat([sf_f_out, sf_f], 1), torch.cat([dp_f_out, dp_f], 1))
-                ctx_b, dp_b = self.context_networks(torch.cat([sf_b_out, sf_b], 1), torch.cat([dp_b_out, dp_b], 1))
+                ctx_f, dp_f = self.context_networks(
+                    torch.cat([sf_f_out, sf_f], 1), torch.cat([dp_f_out, dp_f], 1)
+                )
+                ctx_b, dp_b = self.context_networks(
+                    torch.cat([sf_b_out, sf_b], 1), torch.cat([dp_b_out, dp_b], 1)
+                )
                 sf_f, sf_b = sf_f + ctx_f, sf_b + ctx_b
             for name, value in zip(QUANTITIES, (sf_f, sf_b, dp_f, dp_b), strict=True):
                 estimates[name].append(value)

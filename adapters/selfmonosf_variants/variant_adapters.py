@@ -1,0 +1,223 @@
+"""Adapters of the ablation models: official checkpoint in, the official evaluation outputs of each paper row out.
+
+* scene-flow variants (CamConv, Split_Cont, Split_Last1..5): the main model's test-time pipeline
+  (:func:`adapters.selfmonosf.pipeline.run_test_time`) -> disparity t (D1), disparity t+1 (D2), optical flow
+  (Fl) and depth, exactly as for the main model;
+* ``selfmonosf-disp-only``: the same inputs and flip pass, disparity (D1) and depth only;
+* ``selfmonosf-flow-only``: one pass, no flip; optical flow only (``Eval_Flow_Only``);
+* MonoDepth: its own pipeline (:mod:`.monodepth_pipeline`); disparity (D1) and depth only.
+
+Every checkpoint goes through the main model's loader (strict key and shape check).
+Intrinsics: the frame's ``calib_cam_to_cam`` when present, else the official width lookup.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import torch
+from torch import nn
+
+from adapters.base import Adapter, FramePair, Prediction
+from adapters.selfmonosf.checkpoint import load_checkpoint
+from adapters.selfmonosf.intrinsics import resolve_intrinsics
+from adapters.selfmonosf.pipeline import network_arguments, prepare_inputs, run_test_time
+from adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD
+from adapters.selfmonosf_variants.disp_only import MonoSceneFlowDispOnly
+from adapters.selfmonosf_variants.flow_only import MonoSceneFlowFlowOnly, evaluation_flow
+from adapters.selfmonosf_variants.monodepth_net import MonoDepthModel
+from adapters.selfmonosf_variants.monodepth_pipeline import disparity_outputs, run_monodepth
+from adapters.selfmonosf_variants.sceneflow_camconv import MonoSceneFlowCamConv
+from adapters.selfmonosf_variants.split_context import MonoSceneFlowSplitContext
+from adapters.selfmonosf_variants.split_decoder import MonoSceneFlowSplitLast
+from metrics.errors import InputError
+
+
+def _image(tensor: torch.Tensor) -> np.ndarray:
+    """1 x 1 x H x W -> H x W float32."""
+    return tensor[0, 0].detach().cpu().numpy().astype(np.float32)
+
+
+def _flow(tensor: torch.Tensor) -> np.ndarray:
+    """1 x 2 x H x W -> H x W x 2 float32 ([u, v])."""
+    return tensor[0].permute(1, 2, 0).detach().cpu().numpy().astype(np.float32)
+
+
+def _flatten(lists: dict[str, list[torch.Tensor]]) -> dict[str, torch.Tensor]:
+    """Network output lists as ``<name>_<scale index>`` (e.g. ``disp_l1_pp_0``), the official golden names."""
+    return {f"{name}_{i}": value for name, values in lists.items() for i, value in enumerate(values)}
+
+
+def _mask_threshold(value) -> float:
+    try:
+        threshold = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"option mask_threshold={value!r}: expected a number in (0, 1]") from None
+    if not 0.0 < threshold <= 1.0:
+        raise InputError(f"option mask_threshold={threshold}: expected a number in (0, 1]")
+    return threshold
+
+
+class VariantAdapter(Adapter):
+    """Shared part: build the network, load the checkpoint strictly, report provenance."""
+
+    warps = True  # whether the network has a warping layer (and hence the mask_threshold option)
+
+    def __init__(
+        self, checkpoint: str | os.PathLike | None = None, mask_threshold: float = OFFICIAL_MASK_THRESHOLD
+    ):
+        if checkpoint is None:
+            raise InputError(f"adapter {self.name!r} needs --checkpoint")
+        self.mask_threshold = _mask_threshold(mask_threshold) if self.warps else None
+        self.network = self.build_network().eval()
+        self.checkpoint = load_checkpoint(self.network, checkpoint)
+
+    def build_network(self) -> nn.Module:
+        raise NotImplementedError
+
+    def outputs(self, pair: FramePair) -> dict[str, torch.Tensor]:
+        """Every intermediate and final array of the official pipeline, by its official name."""
+        raise NotImplementedError
+
+    @staticmethod
+    def to_prediction(out: dict[str, torch.Tensor]) -> Prediction:
+        """The arrays of :meth:`outputs` this variant's paper row is scored on, in KITTI units."""
+        raise NotImplementedError
+
+    def predict(self, pair: FramePair) -> Prediction:
+        return self.to_prediction(self.outputs(pair))
+
+    def intrinsics(self, pair: FramePair) -> tuple[np.ndarray, str]:
+        return resolve_intrinsics(pair.intrinsics, pair.size[1], pair.frame_id)
+
+    def describe(self) -> dict:
+        options = {"mask_threshold": self.mask_threshold} if self.warps else {}
+        return {
+            "adapter": self.name,
+            "task": self.task,
+            "network": type(self.network).__name__,
+            "parameters": int(sum(p.numel() for p in self.network.parameters())),
+            "checkpoint": self.checkpoint.as_dict(),
+            "options": options,
+        }
+
+
+class _SceneFlowVariant(VariantAdapter):
+    task = "scene-flow"
+
+    def outputs(self, pair: FramePair) -> dict[str, torch.Tensor]:
+        k, _ = self.intrinsics(pair)
+        return run_test_time(self.network, pair.image_t, pair.image_t1, k)
+
+    @staticmethod
+    def to_prediction(out: dict[str, torch.Tensor]) -> Prediction:
+        return Prediction(
+            disp_0=_image(out["out_disp_l_pp"]),
+            disp_1=_image(out["out_disp_l_pp_next"]),
+            flow=_flow(out["out_flow_pp"]),
+            depth=_image(out["out_depth_l_pp"]),
+        )
+
+
+class CamConvAdapter(_SceneFlowVariant):
+    name = "selfmonosf-camconv"
+
+    def build_network(self) -> nn.Module:
+        return MonoSceneFlowCamConv(self.mask_threshold)
+
+
+class SplitContextAdapter(_SceneFlowVariant):
+    name = "selfmonosf-split-context"
+
+    def build_network(self) -> nn.Module:
+        return MonoSceneFlowSplitContext(self.mask_threshold)
+
+
+class _SplitLastAdapter(_SceneFlowVariant):
+    split = 0
+
+    def build_network(self) -> nn.Module:
+        return MonoSceneFlowSplitLast(self.split, self.mask_threshold)
+
+
+class SplitLastAdapter1(_SplitLastAdapter):
+    name, split = "selfmonosf-split-last1", 1
+
+
+class SplitLastAdapter2(_SplitLastAdapter):
+    name, split = "selfmonosf-split-last2", 2
+
+
+class SplitLastAdapter3(_SplitLastAdapter):
+    name, split = "selfmonosf-split-last3", 3
+
+
+class SplitLastAdapter4(_SplitLastAdapter):
+    name, split = "selfmonosf-split-last4", 4
+
+
+class SplitLastAdapter5(_SplitLastAdapter):
+    name, split = "selfmonosf-split-last5", 5
+
+
+class DispOnlyAdapter(VariantAdapter):
+    name, task, warps = "selfmonosf-disp-only", "depth", False
+
+    def build_network(self) -> nn.Module:
+        return MonoSceneFlowDispOnly()
+
+    def outputs(self, pair: FramePair) -> dict[str, torch.Tensor]:
+        k, _ = self.intrinsics(pair)
+        inputs = prepare_inputs(pair.image_t, pair.image_t1, k)
+        with torch.inference_mode():
+            network = self.network(*network_arguments(inputs))
+            evaluation = disparity_outputs(network["disp_l1_pp"][0], inputs["input_k_l1"], *pair.size)
+        return {**inputs, **_flatten(network), **evaluation}
+
+    @staticmethod
+    def to_prediction(out: dict[str, torch.Tensor]) -> Prediction:
+        return Prediction(disp_0=_image(out["out_disp_l_pp"]), depth=_image(out["out_depth_l_pp"]))
+
+
+class FlowOnlyAdapter(VariantAdapter):
+    name, task = "selfmonosf-flow-only", "flow"
+
+    def build_network(self) -> nn.Module:
+        return MonoSceneFlowFlowOnly(self.mask_threshold)
+
+    def outputs(self, pair: FramePair) -> dict[str, torch.Tensor]:
+        # The network ignores K; the official input dict still carries one (identity when unknown).
+        try:
+            k, _ = self.intrinsics(pair)
+        except InputError:
+            k = np.eye(3)
+        inputs = prepare_inputs(pair.image_t, pair.image_t1, k)
+        with torch.inference_mode():
+            network = self.network(inputs["input_l1_aug"], inputs["input_l2_aug"])
+            flow = evaluation_flow(network["flow_f"][0], *pair.size)
+        return {**inputs, **_flatten(network), "out_flow_pp": flow}
+
+    @staticmethod
+    def to_prediction(out: dict[str, torch.Tensor]) -> Prediction:
+        return Prediction(flow=_flow(out["out_flow_pp"]))
+
+
+class MonoDepthAdapter(VariantAdapter):
+    name, task, warps = "monodepth-resnet18", "depth", False
+    camconv = False
+
+    def build_network(self) -> nn.Module:
+        return MonoDepthModel(camconv=self.camconv)
+
+    def outputs(self, pair: FramePair) -> dict[str, torch.Tensor]:
+        k, _ = self.intrinsics(pair)
+        return run_monodepth(self.network, pair.image_t, k)
+
+    @staticmethod
+    def to_prediction(out: dict[str, torch.Tensor]) -> Prediction:
+        return Prediction(disp_0=_image(out["out_disp_l_pp"]), depth=_image(out["out_depth_l_pp"]))
+
+
+class MonoDepthCamConvAdapter(MonoDepthAdapter):
+    name, camconv = "monodepth-resnet18-camconv", True

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 from adapters.registry import AdapterSpec
+from adapters.selfmonosf.specs import SPECS as _SELFMONOSF
+from adapters.selfmonosf_variants.specs import SPECS as _SELFMONOSF_VARIANTS
 
 BUILTIN: list[AdapterSpec] = [
     AdapterSpec(
@@ -15,6 +17,5 @@ BUILTIN: list[AdapterSpec] = [
     ),
 ]
 
-from adapters.selfmonosf_variants.specs import SPECS as _SELFMONOSF_VARIANTS  # noqa: E402
-
+BUILTIN += _SELFMONOSF
 BUILTIN += _SELFMONOSF_VARIANTS

@@ -36,7 +36,11 @@ def test_splitmix64_matches_the_published_sequence_of_seed_zero():
     # SplitMix64 started at state 0 yields these three numbers (Vigna's reference splitmix64.c); the
     # README's function is one step of it applied to state k * gamma.
     states = np.array([0, GAMMA, (2 * GAMMA) & MASK64], dtype=np.uint64)
-    assert [int(v) for v in splitmix64(states)] == [0xE220A8397B1DCDAF, 0x6E789E6AA1B965F4, 0x06C45D188009454F]
+    assert [int(v) for v in splitmix64(states)] == [
+        0xE220A8397B1DCDAF,
+        0x6E789E6AA1B965F4,
+        0x06C45D188009454F,
+    ]
 
 
 def test_uniform_stream_equals_the_integer_reference_for_a_key():
@@ -92,8 +96,13 @@ def test_same_key_and_prefix_give_the_same_leading_values():
 
 def test_read_manifest_parses_shapes_and_rejects_bad_lines(tmp_path):
     path = tmp_path / "manifest.tsv"
-    path.write_text("# key\tshape\tdtype\nconv.weight\t4x2x3x3\tfloat32\nbn.num_batches_tracked\tscalar\tint64\n")
-    assert read_manifest(path) == [("conv.weight", (4, 2, 3, 3), "float32"), ("bn.num_batches_tracked", (), "int64")]
+    path.write_text(
+        "# key\tshape\tdtype\nconv.weight\t4x2x3x3\tfloat32\nbn.num_batches_tracked\tscalar\tint64\n"
+    )
+    assert read_manifest(path) == [
+        ("conv.weight", (4, 2, 3, 3), "float32"),
+        ("bn.num_batches_tracked", (), "int64"),
+    ]
     path.write_text("conv.weight\t4x2x3x3\n")
     with pytest.raises(InputError, match="line 1 has 2 tab-separated fields"):
         read_manifest(path)

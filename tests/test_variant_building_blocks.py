@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 import torch
 
+from adapters.selfmonosf.network import two_pass_forward
 from adapters.selfmonosf_variants.camconv import camconv_maps, prepend_maps
 from adapters.selfmonosf_variants.flow_only import evaluation_flow
 from adapters.selfmonosf_variants.flow_warping import warp_by_flow
 from adapters.selfmonosf_variants.monodepth_pipeline import pil_bilinear_resize
-from adapters.selfmonosf_variants.two_pass import two_pass_forward
 
 K_SMALL = torch.tensor([[[2.0, 0.0, 1.0], [0.0, 4.0, 0.5], [0.0, 0.0, 1.0]]])
 
@@ -59,10 +59,14 @@ def test_flow_warp_shifts_and_masks_pixels_sampled_outside():
     np.testing.assert_allclose(warp_by_flow(X, _uniform_flow(1, 0), 0.999)[0, 0].numpy(), expected, atol=1e-5)
     # u = 0.5: the mean of neighbours; the last column has only half its taps inside: masked.
     expected = [[0.5, 1.5, 2.5, 0], [4.5, 5.5, 6.5, 0], [8.5, 9.5, 10.5, 0]]
-    np.testing.assert_allclose(warp_by_flow(X, _uniform_flow(0.5, 0), 0.999)[0, 0].numpy(), expected, atol=1e-5)
+    np.testing.assert_allclose(
+        warp_by_flow(X, _uniform_flow(0.5, 0), 0.999)[0, 0].numpy(), expected, atol=1e-5
+    )
     # v = -1: row i reads row i - 1; the first row is masked.
     expected = [[0, 0, 0, 0], [0, 1, 2, 3], [4, 5, 6, 7]]
-    np.testing.assert_allclose(warp_by_flow(X, _uniform_flow(0, -1), 0.999)[0, 0].numpy(), expected, atol=1e-5)
+    np.testing.assert_allclose(
+        warp_by_flow(X, _uniform_flow(0, -1), 0.999)[0, 0].numpy(), expected, atol=1e-5
+    )
 
 
 def test_flow_only_evaluation_rescales_flow_by_the_size_ratio():
@@ -73,7 +77,7 @@ def test_flow_only_evaluation_rescales_flow_by_the_size_ratio():
     np.testing.assert_allclose(out[0, 1].numpy(), -6.0, rtol=1e-6)  # v * 6 / 2
 
 
-def test_two_pass_unflips_and_blends_each_quantity():
+def test_two_pass_blends_whatever_quantities_a_pass_estimates():
     ramp = torch.linspace(0.0, 1.0, 40).view(1, 1, 1, 40).expand(1, 3, 2, 40)
 
     def run_pwc(image_t, image_t1, k_t, k_t1):

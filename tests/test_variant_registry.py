@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from adapters import registry
-from adapters.selfmonosf_variants.configurations import CONFIGURATIONS, get_configuration
+from adapters.selfmonosf_variants.configurations import CONFIGURATIONS, FULL_MODEL_KITTI, get_configuration
 from adapters.selfmonosf_variants.specs import SPECS
 from metrics.errors import InputError
 
@@ -28,24 +28,36 @@ def test_every_variant_is_registered_with_its_task_and_official_checkpoints():
         assert (spec.kind, spec.task, spec.needs_checkpoint) == ("model", task, True)
         assert spec.checkpoints and all(c.endswith(".ckpt") and c.startswith("abl") for c in spec.checkpoints)
         assert callable(registry.resolve_factory(spec.factory))
-    assert available["selfmonosf-split-last3"].checkpoints == ("abl3_monosf_decoder_split/checkpoint_split_last3.ckpt",)
-    assert available["monodepth-resnet18"].checkpoints[0] == "abl1_monodepth_augmentation/checkpoint_basic.ckpt"
+    assert available["selfmonosf-split-last3"].checkpoints == (
+        "abl3_monosf_decoder_split/checkpoint_split_last3.ckpt",
+    )
+    assert (
+        available["monodepth-resnet18"].checkpoints[0] == "abl1_monodepth_augmentation/checkpoint_basic.ckpt"
+    )
 
 
 def test_a_variant_without_checkpoint_or_with_an_unknown_option_is_refused():
     with pytest.raises(InputError, match="needs --checkpoint"):
         registry.create("selfmonosf-camconv")
-    with pytest.raises(InputError, match="has no option 'mask_threshold'"):
-        registry.create("monodepth-resnet18", checkpoint="x.ckpt", mask_threshold=0.999)
+    with pytest.raises(InputError, match="has no option 'warp_mask_threshold'"):
+        registry.create("monodepth-resnet18", checkpoint="x.ckpt", warp_mask_threshold=0.999)
 
 
 def test_every_configuration_names_a_registered_adapter_and_a_checkpoint_it_is_meant_for():
     available = registry.available()
+    variants = {spec.name for spec in SPECS}
     names = [c.name for c in CONFIGURATIONS]
     assert len(names) == len(set(names))
     for configuration in CONFIGURATIONS:
         spec = available[configuration.adapter]  # KeyError = unregistered adapter
-        assert configuration.checkpoint in spec.checkpoints, configuration.name
+        if configuration.adapter in variants:
+            assert configuration.checkpoint in spec.checkpoints, configuration.name
+        elif configuration.checkpoint == FULL_MODEL_KITTI:
+            # The main model's spec names its released checkpoints by file name.
+            assert FULL_MODEL_KITTI.rsplit("/", 1)[1] in spec.checkpoints, configuration.name
+        else:  # loss / augmentation ablations: the main architecture with an ablation-archive checkpoint
+            assert configuration.adapter == "selfmonosf", configuration.name
+            assert configuration.checkpoint.startswith(("abl1_monosf_augmentation/", "abl2_monosf_loss/"))
 
 
 def test_configurations_cover_the_ablation_tables():
@@ -61,7 +73,9 @@ def test_configurations_cover_the_ablation_tables():
 
 def test_configuration_resolves_its_checkpoint_under_a_checkpoint_dir(tmp_path):
     configuration = get_configuration("abl1-depth-cc")
-    with pytest.raises(InputError, match="checkpoint_cc.ckpt: checkpoint of configuration 'abl1-depth-cc' not found"):
+    with pytest.raises(
+        InputError, match="checkpoint_cc.ckpt: checkpoint of configuration 'abl1-depth-cc' not found"
+    ):
         configuration.checkpoint_path(tmp_path)
     target = tmp_path / "abl1_monodepth_augmentation" / "checkpoint_cc.ckpt"
     target.parent.mkdir()

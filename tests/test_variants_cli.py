@@ -20,7 +20,11 @@ CASES = {
     # adapter: (golden folder, extra CLI arguments, npz array -> golden array)
     "monodepth-resnet18": ("MonoDepth_Baseline", [], {"disp_0": "out_disp_l_pp"}),
     "selfmonosf-disp-only": ("MonoSceneFlow_DispOnly", [], {"disp_0": "out_disp_l_pp"}),
-    "selfmonosf-flow-only": ("MonoSceneFlow_FlowOnly", ["--set", "mask_threshold=0.999"], {"flow": "out_flow_pp"}),
+    "selfmonosf-flow-only": (
+        "MonoSceneFlow_FlowOnly",
+        ["--set", "warp_mask_threshold=0.999"],
+        {"flow": "out_flow_pp"},
+    ),
 }
 PRODUCED = {"monodepth-resnet18": {"disp_0", "depth"}, "selfmonosf-disp-only": {"disp_0", "depth"}}
 
@@ -62,5 +66,8 @@ def test_predict_with_a_checkpoint_of_the_wrong_variant_exits_2(kitti_folder, tm
     argv = ["predict", "--adapter", "monodepth-resnet18", "--checkpoint", checkpoint]
     assert main([*argv, "--data", str(kitti_folder), "--out", str(tmp_path / "pred"), "--format", "npz"]) == 2
     error = capsys.readouterr().err
-    assert "does not fit MonoDepthModel" in error and "upconv6.conv1.conv_base.weight has shape 512x518x3x3" in error
+    assert (
+        "does not fit MonoDepthModel" in error
+        and "upconv6.conv1.conv_base.weight has shape 512x518x3x3" in error
+    )
     assert not (tmp_path / "pred").exists()

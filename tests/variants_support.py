@@ -52,9 +52,13 @@ def compare_to_golden(name: str, ours: np.ndarray, golden: np.ndarray) -> list[s
     scale = float(np.abs(golden).max())
     error = float(np.abs(ours - golden).max())
     if error > MAX_RELATIVE_TOLERANCE * scale:
-        problems.append(f"{name}: max |diff| {error:.3g} > {MAX_RELATIVE_TOLERANCE:g} * max |golden| ({scale:.3g})")
+        problems.append(
+            f"{name}: max |diff| {error:.3g} > {MAX_RELATIVE_TOLERANCE:g} * max |golden| ({scale:.3g})"
+        )
     if "disp" in name:
         relative = float((np.abs(ours - golden) / np.maximum(np.abs(golden), 1e-30)).max())
         if relative > DISPARITY_ELEMENT_RTOL:
-            problems.append(f"{name}: element-wise relative error {relative:.3g} > {DISPARITY_ELEMENT_RTOL:g}")
+            problems.append(
+                f"{name}: element-wise relative error {relative:.3g} > {DISPARITY_ELEMENT_RTOL:g}"
+            )
     return problems

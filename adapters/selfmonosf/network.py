@@ -157,7 +157,7 @@ def two_pass_forward(
     normal = run_pass(image_t, image_t1, k_t, k_t1)
     flipped = run_pass(torch.flip(image_t, dims=[3]), torch.flip(image_t1, dims=[3]), k_t_flip, k_t1_flip)
     outputs = dict(normal)
-    for name in QUANTITIES:
+    for name in normal:  # every quantity the pass estimates (ablation variants estimate subsets)
         unflip = postprocess.unflip_scene_flow if name.startswith("flow") else postprocess.unflip_disparity
         outputs[f"{name}_pp"] = [
             postprocess.border_blend(n, unflip(f)) for n, f in zip(normal[name], flipped[name], strict=True)

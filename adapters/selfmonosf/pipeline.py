@@ -85,6 +85,19 @@ def network_arguments(inputs: dict[str, torch.Tensor]) -> tuple[torch.Tensor, ..
     return tuple(inputs[key] for key in keys)
 
 
+def disparity_outputs(
+    disp_pp: torch.Tensor, k: torch.Tensor, height: int, width: int
+) -> dict[str, torch.Tensor]:
+    """``out_disp_l_pp`` (px) and ``out_depth_l_pp`` (m) at height x width from ``disp_l1_pp[0]`` and the original
+    K (the disparity-only part of the evaluation, also used by the disparity-only ablations)."""
+    disp = resize_as(disp_pp, height, width) * width
+    positive = (disp > 0).to(disp.dtype)
+    depth = torch.clamp(
+        k[:, 0, 0].view(-1, 1, 1, 1) * geometry.BASELINE_M / (disp + (1.0 - positive)), 1e-3, 80.0
+    )
+    return {"out_disp_l_pp": disp, "out_depth_l_pp": depth}
+
+
 def evaluation_outputs(
     disp_pp: torch.Tensor, flow_pp: torch.Tensor, k: torch.Tensor, height: int, width: int
 ) -> dict[str, torch.Tensor]:
@@ -94,13 +107,11 @@ def evaluation_outputs(
     ``out_disp_l_pp_next`` (px); see the module docstring for the formulas.
     """
     fx = k[:, 0, 0]
-    disp = resize_as(disp_pp, height, width) * width
-    positive = (disp > 0).to(disp.dtype)
-    depth = torch.clamp(fx.view(-1, 1, 1, 1) * geometry.BASELINE_M / (disp + (1.0 - positive)), 1e-3, 80.0)
+    disparity = disparity_outputs(disp_pp, k, height, width)
+    disp, depth = disparity["out_disp_l_pp"], disparity["out_depth_l_pp"]
     scene_flow = resize_as(flow_pp, height, width)
     return {
-        "out_disp_l_pp": disp,
-        "out_depth_l_pp": depth,
+        **disparity,
         "out_sceneflow": scene_flow,
         "out_flow_pp": geometry.scene_flow_to_optical_flow(k, scene_flow, disp),
         "out_disp_l_pp_next": geometry.depth_to_disparity(depth + scene_flow[:, 2:3], fx),

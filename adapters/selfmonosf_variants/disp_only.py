@@ -26,9 +26,8 @@ from adapters.selfmonosf.layers import (
     conv,
     conv_stack,
 )
-from adapters.selfmonosf.network import DECODER_FEATURE, NUM_LEVELS, resize_as
+from adapters.selfmonosf.network import DECODER_FEATURE, NUM_LEVELS, resize_as, two_pass_forward
 from adapters.selfmonosf_variants.pwc_common import finest_first
-from adapters.selfmonosf_variants.two_pass import two_pass_forward
 
 
 class DisparityDecoder(nn.Module):

@@ -7,9 +7,9 @@
 2. K (of the original H x W) is scaled by (256 / H, 512 / W); the flipped K has cx -> 512 - cx.
 3. The network sees the batch [image, mirrored image] (with [K, flipped K] for CAM-Convs); the finest
    disparities of the two are blended by the border blend of the main model (``disp_l1_pp``).
-4. At the original H x W: disparity d = resize(disp_l1_pp, bilinear, align_corners=True) * W pixels;
-   depth = clamp(fx * 0.54 / d, 1e-3, 80) where d > 0 (fx * 0.54 / (d + 1) elsewhere, as the official code
-   writes it), with the original fx.
+4. At the original H x W, as for the main model (:func:`adapters.selfmonosf.pipeline.disparity_outputs`):
+   disparity d = resize(disp_l1_pp, bilinear, align_corners=True) * W pixels; depth = clamp(fx * 0.54 / d,
+   1e-3, 80) where d > 0 (fx * 0.54 / (d + 1) elsewhere, as the official code writes it), original fx.
 
 Pillow is not a declared dependency of this project; it is always present because matplotlib requires it.
 """
@@ -20,8 +20,7 @@ import numpy as np
 import torch
 
 from adapters.selfmonosf import geometry, postprocess
-from adapters.selfmonosf.network import resize_as
-from adapters.selfmonosf.pipeline import image_to_tensor
+from adapters.selfmonosf.pipeline import disparity_outputs, image_to_tensor
 from adapters.selfmonosf_variants.monodepth_net import MonoDepthModel
 
 MONODEPTH_HEIGHT = 256
@@ -65,20 +64,6 @@ def monodepth_forward(model: MonoDepthModel, inputs: dict[str, torch.Tensor]) ->
     return {
         "disp_l1_pp_0": postprocess.border_blend(finest[0:1], postprocess.unflip_disparity(finest[1:2])),
         "raw_disp4_batch2": disps[3],
-    }
-
-
-def disparity_outputs(
-    disp_pp: torch.Tensor, k: torch.Tensor, height: int, width: int
-) -> dict[str, torch.Tensor]:
-    """``out_disp_l_pp`` (px) and ``out_depth_l_pp`` (m) at height x width from a disparity in fractions of the
-    width, with the original K (formulas in the module docstring)."""
-    disp = resize_as(disp_pp, height, width) * width
-    positive = (disp > 0).to(disp.dtype)
-    depth = k[:, 0, 0].view(-1, 1, 1, 1) * geometry.BASELINE_M / (disp + (1.0 - positive))
-    return {
-        "out_disp_l_pp": disp,
-        "out_depth_l_pp": torch.clamp(depth, geometry.DEPTH_MIN_M, geometry.DEPTH_MAX_M),
     }
 
 

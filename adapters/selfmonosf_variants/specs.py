@@ -10,7 +10,7 @@ from adapters.registry import AdapterSpec
 
 _FACTORY = "adapters.selfmonosf_variants.variant_adapters"
 _MASK_OPTION = {
-    "mask_threshold": "1.0; warp validity threshold (official 1.0; 0.999 is stable across thread counts and backends)"
+    "warp_mask_threshold": "0.999; warping validity threshold (1.0 = official rule, thread-count dependent)"
 }
 _SPLIT = "abl3_monosf_decoder_split"
 

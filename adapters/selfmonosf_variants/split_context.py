@@ -30,10 +30,10 @@ from adapters.selfmonosf.network import (
     NUM_LEVELS,
     QUANTITIES,
     resize_as,
+    two_pass_forward,
 )
 from adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD, SceneFlowWarp
 from adapters.selfmonosf_variants.pwc_common import cost_volume, finest_first
-from adapters.selfmonosf_variants.two_pass import two_pass_forward
 
 SPLIT_BASE_CONTEXT_CHANNELS = (89, 89, 89, 67, 44, 22)
 

@@ -20,11 +20,16 @@ import torch
 from torch import nn
 
 from adapters.selfmonosf.layers import DISP_SCALE, PYRAMID_CHANNELS, FeaturePyramid, UpConv, conv, conv_stack
-from adapters.selfmonosf.network import CORRELATION_CHANNELS, NUM_LEVELS, QUANTITIES, resize_as
+from adapters.selfmonosf.network import (
+    CORRELATION_CHANNELS,
+    NUM_LEVELS,
+    QUANTITIES,
+    resize_as,
+    two_pass_forward,
+)
 from adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD, SceneFlowWarp
 from adapters.selfmonosf_variants.pwc_common import cost_volume, finest_first
 from adapters.selfmonosf_variants.split_context import SeparateContextNetworks
-from adapters.selfmonosf_variants.two_pass import two_pass_forward
 
 # k -> (shared trunk channels, per-branch channels)
 SPLIT_LAYOUTS: dict[int, tuple[tuple[int, ...], tuple[int, ...]]] = {

@@ -20,14 +20,14 @@ import torch
 from torch import nn
 
 from adapters.base import Adapter, FramePair, Prediction
+from adapters.selfmonosf.adapter import DEFAULT_MASK_THRESHOLD, check_threshold, prediction_from_outputs
 from adapters.selfmonosf.checkpoint import load_checkpoint
 from adapters.selfmonosf.intrinsics import resolve_intrinsics
-from adapters.selfmonosf.pipeline import network_arguments, prepare_inputs, run_test_time
-from adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD
+from adapters.selfmonosf.pipeline import disparity_outputs, network_arguments, prepare_inputs, run_test_time
 from adapters.selfmonosf_variants.disp_only import MonoSceneFlowDispOnly
 from adapters.selfmonosf_variants.flow_only import MonoSceneFlowFlowOnly, evaluation_flow
 from adapters.selfmonosf_variants.monodepth_net import MonoDepthModel
-from adapters.selfmonosf_variants.monodepth_pipeline import disparity_outputs, run_monodepth
+from adapters.selfmonosf_variants.monodepth_pipeline import run_monodepth
 from adapters.selfmonosf_variants.sceneflow_camconv import MonoSceneFlowCamConv
 from adapters.selfmonosf_variants.split_context import MonoSceneFlowSplitContext
 from adapters.selfmonosf_variants.split_decoder import MonoSceneFlowSplitLast
@@ -49,27 +49,17 @@ def _flatten(lists: dict[str, list[torch.Tensor]]) -> dict[str, torch.Tensor]:
     return {f"{name}_{i}": value for name, values in lists.items() for i, value in enumerate(values)}
 
 
-def _mask_threshold(value) -> float:
-    try:
-        threshold = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"option mask_threshold={value!r}: expected a number in (0, 1]") from None
-    if not 0.0 < threshold <= 1.0:
-        raise InputError(f"option mask_threshold={threshold}: expected a number in (0, 1]")
-    return threshold
-
-
 class VariantAdapter(Adapter):
     """Shared part: build the network, load the checkpoint strictly, report provenance."""
 
-    warps = True  # whether the network has a warping layer (and hence the mask_threshold option)
+    warps = True  # whether the network has a warping layer (and hence the warp_mask_threshold option)
 
     def __init__(
-        self, checkpoint: str | os.PathLike | None = None, mask_threshold: float = OFFICIAL_MASK_THRESHOLD
-    ):
+        self, checkpoint: str | os.PathLike | None = None, warp_mask_threshold: float = DEFAULT_MASK_THRESHOLD
+    ) -> None:
         if checkpoint is None:
             raise InputError(f"adapter {self.name!r} needs --checkpoint")
-        self.mask_threshold = _mask_threshold(mask_threshold) if self.warps else None
+        self.mask_threshold = check_threshold(warp_mask_threshold) if self.warps else None
         self.network = self.build_network().eval()
         self.checkpoint = load_checkpoint(self.network, checkpoint)
 
@@ -92,7 +82,7 @@ class VariantAdapter(Adapter):
         return resolve_intrinsics(pair.intrinsics, pair.size[1], pair.frame_id)
 
     def describe(self) -> dict:
-        options = {"mask_threshold": self.mask_threshold} if self.warps else {}
+        options = {"warp_mask_threshold": self.mask_threshold} if self.warps else {}
         return {
             "adapter": self.name,
             "task": self.task,
@@ -112,12 +102,7 @@ class _SceneFlowVariant(VariantAdapter):
 
     @staticmethod
     def to_prediction(out: dict[str, torch.Tensor]) -> Prediction:
-        return Prediction(
-            disp_0=_image(out["out_disp_l_pp"]),
-            disp_1=_image(out["out_disp_l_pp_next"]),
-            flow=_flow(out["out_flow_pp"]),
-            depth=_image(out["out_depth_l_pp"]),
-        )
+        return prediction_from_outputs(out)
 
 
 class CamConvAdapter(_SceneFlowVariant):

@@ -128,3 +128,16 @@ def test_checkpoint_has_the_official_layout(tmp_path):
     assert all(tuple(state["_model." + key].shape) == shape for key, shape, _ in rows)
     key = "feature_pyramid_extractor.convs.0.0.0.weight"
     np.testing.assert_array_equal(state["_model." + key].numpy(), hash_tensor(key, (32, 3, 3, 3)))
+
+
+def test_checkpoint_loads_through_the_official_checkpoint_loader(tmp_path):
+    from adapters.selfmonosf.checkpoint import load_checkpoint
+    from adapters.selfmonosf_variants.flow_only import MonoSceneFlowFlowOnly
+
+    rows = read_manifest(variant_dir("MonoSceneFlow_FlowOnly") / "manifest.tsv")
+    path = write_hash_checkpoint(rows, tmp_path / "flow_only.ckpt")
+    network = MonoSceneFlowFlowOnly()
+    info = load_checkpoint(network, path)
+    assert (info.layout, info.epoch) == ("official", 0)
+    key = "context_networks.conv_sf.0.bias"
+    np.testing.assert_array_equal(network.state_dict()[key].numpy(), hash_tensor(key, (2,)))

@@ -8,7 +8,6 @@ import zlib
 import numpy as np
 import pytest
 import torch
-from variants_support import variant_dir
 
 from adapters.hash_weights import (
     hash_state_dict,
@@ -19,6 +18,7 @@ from adapters.hash_weights import (
     write_hash_checkpoint,
 )
 from metrics.errors import InputError
+from tests.variants_support import variant_dir
 
 MASK64 = (1 << 64) - 1
 GAMMA = 0x9E3779B97F4A7C15

@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from variants_support import compare_to_golden, demo_image_path, hash_checkpoint, variant_dir
 
 from adapters import registry
 from adapters.base import Adapter
 from adapters.kitti_frames import load_pair
+from tests.variants_support import compare_to_golden, demo_image_path, hash_checkpoint, variant_dir
 
 # golden folder -> (adapter, options)
 VARIANTS = {

@@ -4,7 +4,6 @@ parameter count is the one the reference README reports; a checkpoint of another
 from __future__ import annotations
 
 import pytest
-from variants_support import hash_checkpoint, variant_dir
 
 from adapters import registry
 from adapters.hash_weights import read_manifest
@@ -16,6 +15,7 @@ from adapters.selfmonosf_variants.sceneflow_camconv import MonoSceneFlowCamConv
 from adapters.selfmonosf_variants.split_context import MonoSceneFlowSplitContext
 from adapters.selfmonosf_variants.split_decoder import MonoSceneFlowSplitLast
 from metrics.errors import InputError
+from tests.variants_support import hash_checkpoint, variant_dir
 
 # folder -> (network factory, parameters per variants/README.md)
 VARIANTS = {

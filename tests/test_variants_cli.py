@@ -12,9 +12,9 @@ import shutil
 
 import numpy as np
 import pytest
-from variants_support import compare_to_golden, demo_image_path, hash_checkpoint, variant_dir
 
 from bench.cli import main
+from tests.variants_support import compare_to_golden, demo_image_path, hash_checkpoint, variant_dir
 
 CASES = {
     # adapter: (golden folder, extra CLI arguments, npz array -> golden array)

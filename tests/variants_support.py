@@ -15,7 +15,8 @@ Scene and optical flow cross zero, so they get the max-relative bound only.
 from __future__ import annotations
 
 import numpy as np
-from conftest import shared_path
+
+from tests.conftest import shared_path
 
 THREAD_SPREAD = 1.4e-5
 MAX_RELATIVE_TOLERANCE = 2 * THREAD_SPREAD

@@ -108,3 +108,21 @@ def test_pil_bilinear_resize_is_antialiased():
     assert pil_bilinear_resize(row.transpose(1, 0, 2), 2, 1)[..., 0].ravel().tolist() == [36, 219]
     with pytest.raises(ValueError, match="uint8 RGB"):
         pil_bilinear_resize(row.astype(np.float32), 1, 2)
+
+
+def test_camconv_maps_follow_the_official_caching_order():
+    # The official module caches the maps of its last initialisation: level 0 initialises with frame t's K,
+    # then frame t+1's, so only the first decoder call of a pass sees frame t's maps.
+    from adapters.selfmonosf_variants.sceneflow_camconv import CamConvMaps
+
+    k_t1 = K_SMALL.clone()
+    k_t1[0, 0, 2] = 2.0
+    maps = CamConvMaps()
+    with pytest.raises(RuntimeError, match="before begin"):
+        maps.next_maps()
+    maps.begin(K_SMALL, k_t1, 2, 3)
+    seen = [maps.next_maps() for _ in range(3)]
+    torch.testing.assert_close(seen[0], camconv_maps(K_SMALL, 2, 3))
+    torch.testing.assert_close(seen[1], camconv_maps(k_t1, 2, 3))
+    torch.testing.assert_close(seen[2], camconv_maps(k_t1, 2, 3))
+    assert not torch.equal(seen[0], seen[1])

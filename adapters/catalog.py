@@ -9,6 +9,7 @@ from adapters.baselines.specs import SPECS as _BASELINES
 from adapters.registry import AdapterSpec
 from adapters.reported.specs import SPECS as _REPORTED
 from adapters.selfmonosf.specs import SPECS as _SELFMONOSF
+from adapters.selfmonosf_variants.specs import SPECS as _SELFMONOSF_VARIANTS
 
 FOLDER = AdapterSpec(
     name="folder",
@@ -19,4 +20,4 @@ FOLDER = AdapterSpec(
     options={"path": "required; the prediction folder"},
 )
 
-BUILTIN: list[AdapterSpec] = [FOLDER, *_SELFMONOSF, *_BASELINES, *_REPORTED]
+BUILTIN: list[AdapterSpec] = [FOLDER, *_SELFMONOSF, *_SELFMONOSF_VARIANTS, *_BASELINES, *_REPORTED]

@@ -1,5 +1,5 @@
-"""Benchmarks: plain scripts (``python -m bench.benchmarks.<name>``) and pytest-benchmark files.
+"""Benchmark scripts (``python -m bench.benchmarks.<name>``); timings live here, never in test assertions.
 
-Not collected by the default test run (``testpaths = tests``); run the pytest-benchmark ones with
-``pytest bench/benchmarks --benchmark-enable``.
+The pytest-benchmark files (``test_*.py``) are not collected by the default test run (``testpaths =
+tests``); run them with ``pytest bench/benchmarks --benchmark-enable``.
 """

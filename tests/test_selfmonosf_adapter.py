@@ -48,7 +48,7 @@ def test_registry_requires_a_checkpoint_and_known_options(checkpoint):
         ({"warp_mask_threshold": "high"}, "warp_mask_threshold='high'"),
         ({"warp_mask_threshold": True}, "warp_mask_threshold=True"),
         ({"backend": "tensorrt"}, "backend='tensorrt': expected one of torch, onnx"),
-        ({"precision": "fp16"}, "precision='fp16': this adapter runs fp32 only"),
+        ({"precision": "fp16"}, "precision='fp16': expected one of fp32, bf16"),
         ({"threads": 0}, "threads=0: expected a positive integer"),
         ({"onnx_model": "m.onnx"}, "onnx_model is only used with backend=onnx"),
     ],

@@ -11,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from conftest import shared_path
 
 from adapters.kitti_frames import load_pair
 from adapters.selfmonosf import geometry
@@ -30,6 +29,7 @@ from adapters.selfmonosf.layers import conv
 from adapters.selfmonosf.network import resize_as
 from adapters.selfmonosf.pipeline import image_to_tensor
 from metrics.errors import InputError
+from tests.conftest import shared_path
 
 REL_TOL = 2e-5
 SIZE = (128, 448)  # every pyramid level halves exactly (a multiple of 64, as 256 x 832)

@@ -1,0 +1,152 @@
+"""Self-Mono-SF forward variants against the convolution floor, robust to a shared host.
+
+    python -m bench.benchmarks.selfmonosf_runtime [--budget 480] [--threads 2] [--max-foreign 0.1]
+        [--out results/selfmonosf_runtime.json]
+
+``monosf bench`` times one configuration at a time; when other processes come and go that compares
+measurements taken under different loads. This script interleaves everything in rounds — one test-time
+forward of each variant (fast fp32, fast bf16 where the CPU has it, the reference pass-by-pass port) and one
+convolution floor (every convolution of the forward once, times its execution count) — and keeps a sample
+only when other processes used at most ``--max-foreign`` of our cores meanwhile
+(:class:`bench.host_load.HostLoad`). It runs until ``--budget`` seconds have passed (or every item has
+``--samples`` clean samples) and reports the median and IQR of the clean samples and each variant's
+median / floor median. Same network input as ``monosf bench`` (the synthetic KITTI-sized pair).
+``--threads 1 --clock cpu --max-foreign 1`` gives the contention-robust single-core CPU-time ratios.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+CHECKPOINT = REPO.parent / "shared" / "reference" / "selfmonosf" / "selfmonosf_random_seed0.ckpt"
+
+
+def run(
+    threads: int,
+    budget_s: float,
+    max_foreign: float,
+    checkpoint: Path,
+    clock: str = "wall",
+    samples: int = 30,
+) -> dict:
+    from bench.timing import pin_compute_threads
+
+    threads_info = pin_compute_threads(threads)
+    import torch
+
+    from adapters.selfmonosf.adapter import SelfMonoSFAdapter
+    from adapters.selfmonosf.fast_forward import bf16_supported
+    from bench.conv_floor import build_convolution, selfmonosf_convolutions
+    from bench.forward_bench import synthetic_pair
+    from bench.host_load import HostLoad
+    from bench.timing import CLOCKS, environment_fingerprint, summarize
+
+    timer = CLOCKS[clock]
+
+    pair = synthetic_pair()
+    variants = {"fast-fp32": {}, "reference-fp32": {"forward_impl": "reference"}}
+    if bf16_supported():
+        variants["fast-bf16"] = {"precision": "bf16"}
+    forwards = {
+        name: SelfMonoSFAdapter(checkpoint, threads=threads, **options).benchmark_forward(pair)
+        for name, options in variants.items()
+    }
+    convolutions = [(build_convolution(shape), shape.count) for shape in selfmonosf_convolutions()]
+
+    def floor() -> None:
+        with torch.no_grad():
+            for (conv, x), _ in convolutions:
+                conv(x)
+
+    def timed_floor() -> float:
+        total = 0.0
+        with torch.no_grad():
+            for (conv, x), count in convolutions:
+                start = timer()
+                conv(x)
+                total += (timer() - start) * count
+        return total
+
+    items = {name: (forward, None) for name, forward in forwards.items()}
+    items["conv-floor"] = (floor, timed_floor)
+    for fn, _ in items.values():  # warm-up
+        fn()
+        fn()
+    clean: dict[str, list[float]] = {name: [] for name in items}
+    rejected = dict.fromkeys(items, 0)
+    deadline = time.monotonic() + budget_s
+    rounds = 0
+    while time.monotonic() < deadline and min(len(v) for v in clean.values()) < samples:
+        rounds += 1
+        for name, (fn, timed) in items.items():
+            with HostLoad() as load:
+                start = timer()
+                result = timed() if timed else fn()
+                elapsed = result if timed else timer() - start
+            if load.foreign_share is not None and load.foreign_share <= max_foreign:
+                clean[name].append(elapsed)
+            else:
+                rejected[name] += 1
+    stats = {name: summarize(values).as_dict() if values else None for name, values in clean.items()}
+    floor_median = stats["conv-floor"]["median_s"] if stats["conv-floor"] else None
+    ratios = {
+        name: (stats[name]["median_s"] / floor_median if stats[name] and floor_median else None)
+        for name in forwards
+    }
+    return {
+        "schema": "monosf-bench/runtime-interleaved/1",
+        "protocol": {
+            "threads": threads,
+            "budget_s": budget_s,
+            "max_foreign": max_foreign,
+            "clock": clock,
+            "rounds": rounds,
+            "network_input": [256, 832],
+            "floor": "every convolution of the forward once per round, eager fp32 NCHW nn.Conv2d, x count, summed",
+        },
+        "checkpoint": str(checkpoint),
+        "clean_samples": {name: len(values) for name, values in clean.items()},
+        "rejected_samples": rejected,
+        "stats": stats,
+        "forward_over_floor": ratios,
+        "threads_info": threads_info,
+        "provenance": environment_fingerprint(),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument(
+        "--budget", type=float, default=480.0, help="seconds to keep collecting clean samples"
+    )
+    parser.add_argument("--max-foreign", type=float, default=0.1, help="1 keeps every sample")
+    parser.add_argument("--clock", choices=("wall", "cpu"), default="wall", help="cpu: process CPU time")
+    parser.add_argument(
+        "--samples", type=int, default=30, help="stop once every item has this many clean samples"
+    )
+    parser.add_argument("--checkpoint", type=Path, default=CHECKPOINT)
+    parser.add_argument("--out", type=Path, default=REPO / "results" / "selfmonosf_runtime.json")
+    args = parser.parse_args(argv)
+    report = run(args.threads, args.budget, args.max_foreign, args.checkpoint, args.clock, args.samples)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(report, indent=2) + "\n")
+    for name, value in report["stats"].items():
+        if value:
+            ratio = report["forward_over_floor"].get(name)
+            extra = f"  forward/floor {ratio:.3f}" if ratio else ""
+            print(
+                f"{name:<16} median {value['median_s']:.4f} s  IQR {value['iqr_s']:.4f} s  n={value['runs']}{extra}"
+            )
+        else:
+            print(f"{name:<16} no clean sample")
+    print(f"rejected: {report['rejected_samples']}; wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -9,6 +9,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 
 def monosf(*argv: str) -> subprocess.CompletedProcess:
     return subprocess.run(
@@ -52,3 +54,38 @@ def test_bench_rejects_unknown_frame(shared):
     done = monosf(*argv)
     assert done.returncode == 2
     assert "999999" in done.stderr
+
+
+@pytest.mark.slow
+def test_bench_selfmonosf_reports_forward_stages_and_floor_ratio(shared, tmp_path):
+    checkpoint = shared("reference", "selfmonosf", "selfmonosf_random_seed0.ckpt")
+    out = tmp_path / "selfmonosf.json"
+    argv = ["bench", "selfmonosf", "--checkpoint", str(checkpoint), "--threads", "2", "--precision", "bf16"]
+    argv += ["--runs", "10", "--warmup", "1", "--stage-runs", "1", "--paired-rounds", "2", "--json", str(out)]
+    done = monosf(*argv)
+    assert done.returncode == 0, done.stderr
+    report = json.loads(out.read_text())
+    (result,) = report["results"]
+    assert result["mode"] == "forward"
+    assert report["conv_floor"]["gflop"] == pytest.approx(152.408236032)
+    assert len(report["conv_floor"]["convolutions"]) == 59
+    assert report["conv_floor_s"] == pytest.approx(
+        0.5 * (report["conv_floor_before_s"] + report["conv_floor_after_s"])
+    )
+    assert result["forward_over_floor"] == pytest.approx(result["forward_median_s"] / report["conv_floor_s"])
+    assert len(result["paired"]["ratios"]) == 2
+    stages = result["stages_s"]
+    assert set(stages) == {
+        "pyramid",
+        "correlation",
+        "decoders",
+        "warping",
+        "post-processing",
+        "other",
+        "total",
+    }
+    assert sum(v for k, v in stages.items() if k != "total") == pytest.approx(stages["total"])
+    described = result["adapter"]
+    assert described["options"]["precision"] == "bf16"
+    assert described["precision_used"] in ("bf16", "fp32")  # fp32 where the CPU lacks bf16
+    assert described["options"]["forward_impl"] == "fast"

@@ -152,7 +152,7 @@ def test_bf16_keeps_geometry_in_fp32_and_stays_near_fp32(network, half_size_inpu
     assert {p.dtype for p in fast.pyramid.parameters()} == {torch.bfloat16}
     assert {p.dtype for p in fast.decoders.parameters()} == {torch.bfloat16}
     assert {p.dtype for p in fast.context.parameters()} == {torch.bfloat16}
-    heads = [fast.flow_heads, fast.disp_heads, fast.context_flow_head, fast.context_disp_head]
+    heads = [fast.heads, fast.context_heads]
     assert {p.dtype for head in heads for p in head.parameters()} == {torch.float32}
     with torch.inference_mode():
         outputs = fast(*half_size_inputs)

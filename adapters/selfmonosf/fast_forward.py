@@ -14,6 +14,8 @@ What differs from the reference arrangement, and why each keeps the outputs (to 
   missing, conv then in-place LeakyReLU), and channel concatenations done in that layout (a plain
   ``torch.cat`` of channels-last maps is 3x slower).
 * **The cost volume as batched matrix products** (:mod:`.correlation_matmul`), 9 BLAS calls per level.
+* **Joined heads**: each decoder's scene-flow (3 ch) and disparity (1 ch) head convolutions run as one
+  4-channel convolution (each output channel only depends on its own filter).
 * **bf16** (``precision="bf16"``, CPUs with AVX512-BF16 / AMX only): the pyramid, correlation, decoder and
   context convolution stacks run in bfloat16; the flow and disparity heads, the residual sums, the sigmoid,
   the warping geometry and grid sampling, and all post-processing stay float32.
@@ -90,6 +92,25 @@ def fuse_conv_leaky_relu(module: nn.Module) -> nn.Module:
     return module
 
 
+def joined_heads(flow_head: nn.Conv2d, disp_head: nn.Conv2d) -> nn.Conv2d:
+    """One fp32 conv computing both heads: output channels 0-2 = ``flow_head``, 3 = ``disp_head``.
+
+    Each output channel of a convolution depends only on its own filter, so joining the filters changes
+    nothing but the number of passes over the 32-channel feature.
+    """
+    joined = nn.Conv2d(
+        flow_head.in_channels,
+        flow_head.out_channels + disp_head.out_channels,
+        flow_head.kernel_size,
+        padding=flow_head.padding,
+        dilation=flow_head.dilation,
+    )
+    with torch.no_grad():
+        joined.weight.copy_(torch.cat([flow_head.weight, disp_head.weight]).float())
+        joined.bias.copy_(torch.cat([flow_head.bias, disp_head.bias]).float())
+    return joined.requires_grad_(False).to(memory_format=torch.channels_last)
+
+
 def cat_channels_last(parts: list[torch.Tensor]) -> torch.Tensor:
     """Concatenate B x C_i x H x W maps along channels into a channels-last tensor (any input layouts)."""
     return torch.cat([part.permute(0, 2, 3, 1) for part in parts], dim=3).permute(0, 3, 1, 2)
@@ -161,11 +182,12 @@ class FastTestTimeForward(nn.Module):
         self.pyramid = net.feature_pyramid_extractor.to(self.dtype)
         self.upconvs = net.upconv_layers.to(self.dtype)
         self.decoders = nn.ModuleList(decoder.convs.to(self.dtype) for decoder in net.flow_estimators)
-        self.flow_heads = nn.ModuleList(decoder.conv_sf.float() for decoder in net.flow_estimators)
-        self.disp_heads = nn.ModuleList(decoder.conv_d1.float() for decoder in net.flow_estimators)
+        # the scene-flow (3 ch) and disparity (1 ch) heads of each decoder as one 4-channel conv, fp32
+        self.heads = nn.ModuleList(
+            joined_heads(decoder.conv_sf[0], decoder.conv_d1[0]) for decoder in net.flow_estimators
+        )
         self.context = net.context_networks.convs.to(self.dtype)
-        self.context_flow_head = net.context_networks.conv_sf.float()
-        self.context_disp_head = net.context_networks.conv_d1.float()  # conv + sigmoid
+        self.context_heads = joined_heads(net.context_networks.conv_sf[0], net.context_networks.conv_d1[0][0])
         self.cost_volume = CostVolume()
         self.warp = FeatureWarp(network.mask_threshold)
         self.postprocess = FlipPostProcess()
@@ -178,19 +200,17 @@ class FastTestTimeForward(nn.Module):
             "decoders": [
                 *self.decoders,
                 *self.upconvs,
-                *self.flow_heads,
-                *self.disp_heads,
+                *self.heads,
                 self.context,
-                self.context_flow_head,
-                self.context_disp_head,
+                self.context_heads,
             ],
             "warping": [self.warp],
             "post-processing": [self.postprocess],
         }
 
     def _heads(self, level: int, feature: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        feature = feature.float()
-        return self.flow_heads[level](feature), self.disp_heads[level](feature)
+        out = self.heads[level](feature.float())
+        return out[:, :3], out[:, 3:]
 
     def forward(
         self,
@@ -225,9 +245,9 @@ class FastTestTimeForward(nn.Module):
                 disp = torch.sigmoid(disp) * DISP_SCALE
             else:  # the context network refines the flow and replaces the disparity (from the raw logit)
                 context_input = cat_channels_last([feature, flow.to(self.dtype), disp.to(self.dtype)])
-                context = self.context(context_input).float()
-                flow = flow + self.context_flow_head(context)
-                disp = self.context_disp_head(context) * DISP_SCALE
+                heads = self.context_heads(self.context(context_input).float())
+                flow = flow + heads[:, :3]
+                disp = torch.sigmoid(heads[:, 3:]) * DISP_SCALE
             estimates.append((flow, disp))
         # estimate i (finest first) is resized to the finest-first pyramid entry i, the image size first
         sizes = [input_size] + [(int(f.shape[2]), int(f.shape[3])) for f in pyramid[::-1]]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from adapters.baselines.specs import SPECS as _BASELINES
 from adapters.registry import AdapterSpec
 
 BUILTIN: list[AdapterSpec] = [
@@ -18,3 +19,4 @@ BUILTIN: list[AdapterSpec] = [
 from adapters.reported.specs import SPECS as _REPORTED  # noqa: E402
 
 BUILTIN += _REPORTED
+BUILTIN += _BASELINES

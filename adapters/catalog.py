@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from adapters.baselines.specs import SPECS as _BASELINES
 from adapters.registry import AdapterSpec
+from adapters.selfmonosf.specs import SPECS as _SELFMONOSF
 
 BUILTIN: list[AdapterSpec] = [
     AdapterSpec(
@@ -20,3 +21,4 @@ from adapters.reported.specs import SPECS as _REPORTED  # noqa: E402
 
 BUILTIN += _REPORTED
 BUILTIN += _BASELINES
+BUILTIN += _SELFMONOSF

@@ -70,6 +70,7 @@ class RunnerConfig:
     shard: tuple[int, int] | None = None
     frames: str | None = None
     datasets: dict[str, Path] = field(default_factory=dict)  # explicit dataset -> folder overrides
+    error_maps: bool = False  # scene-flow results also get the scorer's error images (error_maps/)
 
 
 def _is_kitti_training(path: Path) -> bool:
@@ -216,6 +217,8 @@ class Runner:
                 "protocol": run.protocol,
                 "gt": digest_of_hashes(_gt_hashes(data, frames)),
                 "frames": frames,
+                # only when set, so that the keys of results without error images stay as they were
+                **({"error_maps": True} if self.config.error_maps else {}),
             }
         )
         label = f"{experiment.id}/{row.id}/{run.name}"
@@ -315,9 +318,8 @@ class Runner:
         frame_spec = ",".join(str(int(f)) for f in frames)
         if run.protocol in SCENE_FLOW_PROTOCOLS:
             args = ["score", str(data), str(predictions), "--out", str(out), "--protocol", run.protocol]
-            code = main(
-                [*args, "--frames", frame_spec, "--quiet", "--workers", str(max(1, self.config.threads))]
-            )
+            args += ["--frames", frame_spec, "--quiet", "--workers", str(max(1, self.config.threads))]
+            code = main([*args, *(["--error-maps"] if self.config.error_maps else [])])
         else:
             with tempfile.TemporaryDirectory(prefix="monosf-depth-") as tmp:
                 for frame_id in frames:  # exactly this run's frames, whatever else the cache holds

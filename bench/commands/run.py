@@ -24,6 +24,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--frames", help="restrict to these frame numbers, e.g. 0-19")
     parser.add_argument("--shard", metavar="I/N", help="evaluate block I of N of the frames")
     parser.add_argument(
+        "--error-maps", action="store_true", help="scene-flow results also get error and colour images"
+    )
+    parser.add_argument(
         "--merge-shards", action="store_true", help="merge finished shard results instead of running"
     )
 
@@ -59,6 +62,7 @@ def run(args) -> int:
         shard=parse_shard(args.shard),
         frames=args.frames,
         datasets=datasets,
+        error_maps=args.error_maps,
     )
     statuses = Runner(config).run_experiment(experiment)
     width = max(len(f"{s.row}/{s.run}") for s in statuses)

@@ -61,6 +61,7 @@ DATASETS = {
     "kitti-2015-train": "KITTI Scene Flow 2015 training, 200 frames with ground truth",
     "kitti-2015-test": "KITTI Scene Flow 2015 test, 200 frames; ground truth withheld (benchmark server)",
     "kitti-eigen-test": "Eigen test split of KITTI raw, 697 frames, velodyne depth",
+    "synthetic": "procedural KITTI-format scene with exact GT (bench.synthetic_scene), made by `monosf demo`",
 }
 PROTOCOLS = {
     "selfmonosf": "KITTI scene flow outliers as the official Self-Mono-SF evaluator computes them",

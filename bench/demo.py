@@ -43,7 +43,7 @@ MARKER = ".monosf-demo"
 DATASET = "synthetic"
 DATA_PLACEHOLDER = "{data}"
 # Rows whose error-map and flow figures are drawn (the others get the outlier and runtime figures only).
-DETAILED_ROWS = ("opencv-stereo", "opencv-flow", "selfmonosf-untrained")
+DETAILED_ROWS = ("opencv-stereo", "selfmonosf-untrained")
 
 
 @dataclass(frozen=True)

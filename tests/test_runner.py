@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import shutil
 
 import pytest
@@ -130,3 +131,55 @@ def test_shards_merge_into_the_single_run(setup, capsys):
     assert {k: v for k, v in a["metrics"].items() if k != "runtime"} == {
         k: v for k, v in b["metrics"].items() if k != "runtime"
     }
+
+
+def test_paper_table_row_with_the_reference_model_and_checkpoint_invalidation(tmp_path, capsys):
+    """Table 4's Self-Mono-SF row on a real KITTI frame with an official-layout checkpoint; changing the
+    weights must re-run the model rather than serve the cached result."""
+    torch = pytest.importorskip("torch")
+    from tests.conftest import shared_path
+
+    checkpoint = shared_path("reference", "selfmonosf", "selfmonosf_random_seed0.ckpt")
+    training = shared_path("kitti", "scene_flow_2015", "training")
+    target = tmp_path / "checkpoints" / "full_model_kitti" / "checkpoint_kitti_split.ckpt"
+    target.parent.mkdir(parents=True)
+    shutil.copyfile(checkpoint, target)
+    results = tmp_path / "results"
+    args = [
+        "run",
+        "table4",
+        "--data",
+        f"kitti-2015-train={training}",
+        "--frames",
+        "2",
+        "--results",
+        str(results),
+    ]
+    args += ["--checkpoint-dir", str(tmp_path / "checkpoints")]
+
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"self-mono-sf/sceneflow +done", out)
+    assert "checkpoint full_model_kitti_ft/checkpoint_kitti_ft.ckpt not found" in out
+    first = json.loads((results / "table4" / "self-mono-sf" / "sceneflow" / "metrics.json").read_text())
+    assert set(first["metrics"]) >= {"D1-all", "D2-all", "Fl-all", "SF-all", "runtime"}
+
+    assert main(args) == 0
+    assert re.search(r"self-mono-sf/sceneflow +cached", capsys.readouterr().out)
+
+    state = torch.load(target, weights_only=True)
+    key = "_model.context_networks.conv_d1.0.0.bias"
+    state["state_dict"][key] = state["state_dict"][key] + 1.0
+    torch.save(state, target)
+    assert main(args) == 0
+    assert re.search(r"self-mono-sf/sceneflow +done", capsys.readouterr().out)
+    second = json.loads((results / "table4" / "self-mono-sf" / "sceneflow" / "metrics.json").read_text())
+    assert second["provenance"]["checkpoint_sha256"] != first["provenance"]["checkpoint_sha256"]
+    assert second["provenance"]["prediction_cache_key"] != first["provenance"]["prediction_cache_key"]
+
+    assert main(["tables", "--results", str(results), "--table", "table4", "--format", "md"]) == 0
+    rendered = capsys.readouterr().out
+    row = next(line for line in rendered.splitlines() if line.startswith("| Self-Mono-SF (Ours)"))
+    assert (
+        f"{second['metrics']['D1-all']:.2f}" in row and "31.25" in row
+    )  # measured beside the paper's D1-all

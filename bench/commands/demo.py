@@ -37,6 +37,7 @@ def run(args) -> int:
     if args.threads >= 1:
         pin_threads(args.threads)  # before torch / OpenMP start their pools
     from bench.demo import UNTRAINED, DemoConfig, run_demo
+    from reports.number_format import significant
 
     start = time.perf_counter()
     outcome = run_demo(
@@ -55,7 +56,7 @@ def run(args) -> int:
         tag = f"  ({UNTRAINED})" if "untrained" in status.row else ""
         detail = status.reason
         if status.seconds_per_frame is not None:
-            detail = f"{status.seconds_per_frame:.4f} s/frame"
+            detail = f"{significant(status.seconds_per_frame)} s/frame"
         print(f"{status.row:<22} {status.state:<8} {detail}{tag}")
     for note in outcome.notes:
         print(f"note: {note}")

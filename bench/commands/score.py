@@ -21,7 +21,9 @@ def add_arguments(parser) -> None:
         "--gt-cache", metavar="DIR", help="cache of decoded GT, keyed by the GT files' hashes"
     )
     parser.add_argument("--error-maps", action="store_true", help="also write error and colour images")
-    parser.add_argument("--quiet", action="store_true", help="do not print the summary table")
+    parser.add_argument(
+        "--quiet", action="store_true", help="do not print the summary table nor where the results are"
+    )
 
 
 @dataclass(frozen=True)
@@ -111,7 +113,7 @@ def run(args) -> int:
         bar.close()
         sources = {"gt": str(Path(args.gt_dir).resolve()), "pred": str(Path(args.pred_dir).resolve())}
         document = write_score(staging, score, sources)
-    if not args.quiet:
+    if not args.quiet:  # the runner scores quietly into staging folders whose names mean nothing to a user
         print(kitti_table.to_text(document["metrics"], args.protocol), end="")
-    print(f"results in {args.out}", file=sys.stderr)
+        print(f"results in {args.out}", file=sys.stderr)
     return 0

@@ -5,6 +5,9 @@ their figure size; what they show is checked on the numbers they are drawn from.
 from __future__ import annotations
 
 import csv
+import json
+import subprocess
+import sys
 
 import cv2
 import numpy as np
@@ -208,3 +211,35 @@ def test_plots_command(scored, tmp_path, capsys):
     assert main(["plots", "--out", str(out)]) == 2
     assert main(["plots", "--out", str(out), "--bench", str(scored["zero-flow"] / "metrics.json")]) == 2
     assert "not a `monosf bench` result" in capsys.readouterr().err
+
+
+def test_runtime_chart_from_a_monosf_bench_json(scored, tmp_path, capsys):
+    bench_json = tmp_path / "bench.json"
+    # a subprocess: `monosf bench` pins threads and CPU affinity for its whole process
+    args = [
+        sys.executable,
+        "-m",
+        "bench.cli",
+        "bench",
+        "opencv-flow",
+        "zero-flow",
+        "--data",
+        str(scored["data"]),
+    ]
+    completed = subprocess.run(
+        [*args, "--warmup", "1", "--no-floor", "--json", str(bench_json)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert completed.returncode == 0, completed.stderr[-2000:]
+    document = json.loads(bench_json.read_text())
+    entries = plots.runtime_entries_from_bench(bench_json)
+    assert [e.label for e in entries] == ["opencv-flow (bench, 2 threads)", "zero-flow (bench, 2 threads)"]
+    assert [(e.seconds, e.iqr) for e in entries] == [
+        (r["forward_median_s"], r["forward_iqr_s"]) for r in document["results"]
+    ]
+    out = tmp_path / "figures"
+    assert main(["plots", "--bench", str(bench_json), "--out", str(out)]) == 0
+    assert "wrote 1 figure(s)" in capsys.readouterr().out
+    assert png_size(out / "runtime.png") == (800, 250)

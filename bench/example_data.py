@@ -1,6 +1,6 @@
 """A small KITTI-format example made in code: smooth GT maps with invalid pixels, an object map, and a
-prediction that is the GT plus noise, gross errors and holes. Used by tests and as a quick demo; it
-needs no download.
+prediction that is the GT plus noise, gross errors and holes, needing no download. Used by tests;
+``monosf demo`` uses the rendered scene of :mod:`bench.synthetic_scene` instead.
 """
 
 from __future__ import annotations

@@ -36,7 +36,8 @@ class SimpleTable:
     numeric_from: int = 1  # columns from here on are right-aligned numbers
 
 
-def _result(experiment: Experiment, measured: Measured, row: Row) -> MeasuredRun | None:
+def _result(measured: Measured, row: Row) -> MeasuredRun | None:
+    """The first run of ``row`` that has a result."""
     for name in row.runs:
         if (row.id, name) in measured:
             return measured[(row.id, name)]
@@ -51,7 +52,7 @@ def _value(run: MeasuredRun | None, metric: str) -> float | None:
 def _frames_note(experiment: Experiment, measured: Measured) -> str:
     counts = {}
     for row in experiment.rows:
-        run = _result(experiment, measured, row)
+        run = _result(measured, row)
         if run is not None:
             counts.setdefault(len(run.frames), []).append(row.label)
     if len(counts) <= 1:
@@ -70,9 +71,7 @@ def accuracy_table(
     columns = [c for c in experiment.columns if c.metric != RUNTIME]
     headers = ["Method"] + [c.header + (" ↓" if direction(c.metric) == "lower" else "") for c in columns]
     values = {
-        (row.id, c.id): _value(_result(experiment, measured, row), c.metric)
-        for row in experiment.rows
-        for c in columns
+        (row.id, c.id): _value(_result(measured, row), c.metric) for row in experiment.rows for c in columns
     }
     rows, bold = [], []
     for row in experiment.rows:
@@ -128,9 +127,7 @@ def reference_row(experiment: Experiment, measured: Measured, group: str = "base
     timed = [
         (value, row)
         for row in experiment.rows
-        if row.group == group
-        and (value := _value(_result(experiment, measured, row), RUNTIME)) is not None
-        and value > 0
+        if row.group == group and (value := _value(_result(measured, row), RUNTIME)) is not None and value > 0
     ]
     return min(timed, key=lambda pair: pair[0])[1] if timed else None
 
@@ -140,11 +137,11 @@ def runtime_table(
 ) -> SimpleTable:
     """Median seconds per frame of every row and its ratio to the fastest ``reference_group`` row."""
     reference = reference_row(experiment, measured, reference_group)
-    base = _value(_result(experiment, measured, reference), RUNTIME) if reference is not None else None
+    base = _value(_result(measured, reference), RUNTIME) if reference is not None else None
     headers = ["Method", "s/frame (median) ↓", "ratio to fastest baseline", "frames timed"]
     rows, bold = [], []
     for row in experiment.rows:
-        run = _result(experiment, measured, row)
+        run = _result(measured, row)
         seconds = _value(run, RUNTIME)
         timed = max(len(run.frames) - 1, 1) if run is not None and run.frames else 0
         ratio = MISSING if seconds is None or base is None else significant(seconds / base)

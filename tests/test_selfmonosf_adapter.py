@@ -9,12 +9,12 @@ import sys
 import numpy as np
 import pytest
 import torch
-from conftest import REPO, shared_path
 
 from adapters import registry
 from adapters.selfmonosf.adapter import DEFAULT_MASK_THRESHOLD, SelfMonoSFAdapter
 from bench.cli import main
 from metrics.errors import InputError
+from tests.conftest import REPO, shared_path
 
 
 @pytest.fixture(scope="module")

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import pytest
 import torch
-from conftest import shared_path
 
 from adapters.selfmonosf.checkpoint import load_checkpoint, save_official
 from adapters.selfmonosf.network import QUANTITIES, MonoSceneFlow
 from bench.cli import main
 from bench.provenance import sha256_file
 from metrics.errors import InputError
+from tests.conftest import shared_path
 
 # A small input: the network runs at any size; 64 x 192 gives levels of 1x3 ... 16x48 pixels.
 SMALL = (64, 192)

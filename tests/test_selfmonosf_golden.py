@@ -14,11 +14,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from conftest import shared_path
 
 from adapters.kitti_frames import load_pair
 from adapters.selfmonosf.adapter import SelfMonoSFAdapter, prediction_from_outputs
 from adapters.selfmonosf.network import NUM_LEVELS, QUANTITIES
+from tests.conftest import shared_path
 
 REL_TOL = 2e-5
 EXACT_KEYS = (

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import shared_path
 
 from adapters.selfmonosf.intrinsics import (
     calibration_date_for_width,
@@ -13,6 +12,7 @@ from adapters.selfmonosf.intrinsics import (
 )
 from metrics import calib
 from metrics.errors import InputError
+from tests.conftest import shared_path
 
 WIDTHS = {1242: "2011_09_26", 1224: "2011_09_28", 1238: "2011_09_29", 1226: "2011_09_30", 1241: "2011_10_03"}
 

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import pytest
 import torch
-from conftest import shared_path
 
 from adapters.selfmonosf import postprocess
 from adapters.selfmonosf.correlation import correlation, correlation_by_slices
 from adapters.selfmonosf.network import MonoSceneFlow
 from adapters.selfmonosf.warping import warp_by_scene_flow
+from tests.conftest import shared_path
 
 
 def test_state_dict_keys_and_shapes_equal_the_official_list():

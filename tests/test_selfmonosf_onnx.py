@@ -12,7 +12,6 @@ import json
 import numpy as np
 import pytest
 import torch
-from conftest import shared_path
 
 from adapters.kitti_frames import load_pair
 from adapters.selfmonosf.adapter import SelfMonoSFAdapter
@@ -20,6 +19,7 @@ from adapters.selfmonosf.network import NUM_LEVELS, QUANTITIES
 from adapters.selfmonosf.onnx_export import INPUT_NAMES, OUTPUT_NAMES
 from bench.cli import main
 from metrics.errors import InputError
+from tests.conftest import shared_path
 
 ONNX_TOL = 1e-4
 COMPARED = tuple(f"{n}{pp}_{i}" for pp in ("", "_pp") for n in QUANTITIES for i in range(NUM_LEVELS)) + (

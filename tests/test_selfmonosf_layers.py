@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from adapters.selfmonosf import postprocess
-from adapters.selfmonosf.correlation import correlation, correlation_by_slices
+from adapters.selfmonosf.correlation import correlation
 from adapters.selfmonosf.network import MonoSceneFlow
 from adapters.selfmonosf.warping import warp_by_scene_flow
 from tests.conftest import shared_path
@@ -49,11 +49,10 @@ def test_correlation_by_hand():
     assert corr[0, channel(2, 2), 0, 0].item() == 11.0  # f2 at (2, 2) = 22
 
 
-@pytest.mark.parametrize("implementation", [correlation, correlation_by_slices])
-def test_correlation_equals_the_definition_on_random_maps(implementation):
+def test_correlation_equals_the_definition_on_random_maps():
     torch.manual_seed(0)
     f1, f2 = torch.randn(2, 5, 6, 7), torch.randn(2, 5, 6, 7)
-    corr = implementation(f1, f2)
+    corr = correlation(f1, f2)
     expected = torch.zeros_like(corr)
     for dy in range(-4, 5):
         for dx in range(-4, 5):

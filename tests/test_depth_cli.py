@@ -129,6 +129,14 @@ def test_gt_depth_on_raw_tiny_without_scans_fails_cleanly(capsys, tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_gt_depth_bad_split_writes_nothing(capsys, tmp_path, raw_root):
+    split = tmp_path / "bad_split.txt"
+    split.write_text("2011_09_26/2011_09_26_drive_0005_sync ten l\n")
+    out = tmp_path / "gt.npz"
+    code, _, err = _run(capsys, "gt-depth", raw_root, "--split", split, "--out", out)
+    assert code == 2 and "bad_split.txt: line 1" in err and not out.exists()
+
+
 def test_kitti_2015_on_real_frames_and_real_predictions(capsys, tmp_path):
     out = tmp_path / "result"
     pred = shared_path("kitti", "predictions", "unknown_dense_stereo")
@@ -159,6 +167,34 @@ def test_kitti_2015_on_real_frames_and_real_predictions(capsys, tmp_path):
     assert float(rows[1].split(",")[3]) == pytest.approx(per_frame[0]["abs_rel"], rel=1e-12)
     assert (out / "table.md").read_text() == stdout
     assert r"\toprule" in (out / "table.tex").read_text()
+
+
+def test_kitti_2015_with_noc_gt_is_recorded_in_the_card(capsys, tmp_path):
+    pred = shared_path("kitti", "predictions", "unknown_dense_stereo")
+    pixels = {}
+    for folder in ("disp_occ_0", "disp_noc_0"):
+        out = tmp_path / folder
+        argv = [
+            "score-depth",
+            _training(),
+            pred,
+            "--protocol",
+            "kitti-2015",
+            "--out",
+            out,
+            "--gt-disparity",
+            folder,
+        ]
+        assert _run(capsys, *argv)[0] == 0
+        result = json.loads((out / "metrics.json").read_text())
+        assert result["protocol"]["gt_disparity"] == folder
+        assert result["protocol"]["modified"] == ([] if folder == "disp_occ_0" else ["gt_disparity"])
+        pixels[folder] = result["pixels"]
+    expected = sum(
+        int(kitti_png.read_disparity(_training("disp_noc_0", f"{f}_10.png"))[1].sum())
+        for f in RAW_OF_TRAINING
+    )
+    assert pixels["disp_noc_0"] == expected < pixels["disp_occ_0"]  # noc leaves out the occluded pixels
 
 
 def test_predict_npz_disparities_score_like_the_pngs(capsys, tmp_path):

@@ -83,3 +83,15 @@ def test_configuration_resolves_its_checkpoint_under_a_checkpoint_dir(tmp_path):
     assert configuration.checkpoint_path(tmp_path) == target
     with pytest.raises(InputError, match="unknown configuration 'abl4-x'"):
         get_configuration("abl4-x")
+
+
+@pytest.mark.parametrize("table", ["1", "2", "3", "9"])
+def test_configurations_agree_with_the_experiment_files(table):
+    # bench/experiments/*.toml were written independently from the paper and the eval scripts: the same
+    # (adapter, checkpoint) pairs must come out of both for every ablation table.
+    from bench.experiments import load_experiment
+
+    experiment = load_experiment(table)
+    runs = {(run.adapter, run.checkpoint) for row in experiment.rows for run in row.runs.values()}
+    ours = {(c.adapter, c.checkpoint) for c in CONFIGURATIONS if c.table == table}
+    assert runs == ours

@@ -13,6 +13,7 @@ Intrinsics: the frame's ``calib_cam_to_cam`` when present, else the official wid
 
 from __future__ import annotations
 
+import abc
 import os
 
 import numpy as np
@@ -63,17 +64,18 @@ class VariantAdapter(Adapter):
         self.network = self.build_network().eval()
         self.checkpoint = load_checkpoint(self.network, checkpoint)
 
+    @abc.abstractmethod
     def build_network(self) -> nn.Module:
-        raise NotImplementedError
+        """The variant's network (random weights; the checkpoint is loaded next)."""
 
+    @abc.abstractmethod
     def outputs(self, pair: FramePair) -> dict[str, torch.Tensor]:
         """Every intermediate and final array of the official pipeline, by its official name."""
-        raise NotImplementedError
 
     @staticmethod
+    @abc.abstractmethod
     def to_prediction(out: dict[str, torch.Tensor]) -> Prediction:
         """The arrays of :meth:`outputs` this variant's paper row is scored on, in KITTI units."""
-        raise NotImplementedError
 
     def predict(self, pair: FramePair) -> Prediction:
         return self.to_prediction(self.outputs(pair))
@@ -120,7 +122,7 @@ class SplitContextAdapter(_SceneFlowVariant):
 
 
 class _SplitLastAdapter(_SceneFlowVariant):
-    split = 0
+    split = 0  # set by the subclasses: k of SceneFlow_pwcnet_split<k>
 
     def build_network(self) -> nn.Module:
         return MonoSceneFlowSplitLast(self.split, self.mask_threshold)

@@ -1,10 +1,11 @@
 """Every saved array of each variant's golden.npz, reproduced by its adapter with hash weights.
 
-The adapters (and the main model's, for ``MonoSceneFlow_fullmodel``) load an official-layout checkpoint of hash weights (variants/README.md) through the
-checkpoint loader and run frame 000139 of the official demo (no calibration file: K from the width
-lookup, 2011_09_26) with the warp-mask threshold 0.999 the fixtures were made with. Each variant runs once,
-at full size (module-scoped); tolerances in ``variants_support``. The scene-flow variants dominate the
-run time (two passes of a ~70 GFLOP network each).
+The adapters (and the main model's, for ``MonoSceneFlow_fullmodel``) load an official-layout checkpoint
+of hash weights (variants/README.md) through the checkpoint loader and run frame 000139 of the official
+demo (no calibration file: K from the width lookup, 2011_09_26) with the warp-mask threshold 0.999 the
+fixtures were made with. Each variant runs once, at full size (module-scoped); tolerances in
+``variants_support``. The eight two-pass scene-flow networks dominate the run time (~10 CPU-seconds each,
+about 100 CPU-seconds for the file).
 """
 
 from __future__ import annotations

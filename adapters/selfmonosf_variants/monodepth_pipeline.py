@@ -11,7 +11,7 @@
    disparity d = resize(disp_l1_pp, bilinear, align_corners=True) * W pixels; depth = clamp(fx * 0.54 / d,
    1e-3, 80) where d > 0 (fx * 0.54 / (d + 1) elsewhere, as the official code writes it), original fx.
 
-Pillow is not a declared dependency of this project; it is always present because matplotlib requires it.
+Pillow is a declared dependency for exactly this resize.
 """
 
 from __future__ import annotations

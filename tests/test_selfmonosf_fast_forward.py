@@ -15,7 +15,7 @@ import torch
 from adapters.kitti_frames import load_pair
 from adapters.selfmonosf import geometry
 from adapters.selfmonosf.adapter import SelfMonoSFAdapter, load_network
-from adapters.selfmonosf.correlation import correlation_by_slices
+from adapters.selfmonosf.correlation import correlation as correlation_by_slices
 from adapters.selfmonosf.correlation_matmul import correlation_matmul, tile_width
 from adapters.selfmonosf.fast_forward import (
     ConvLeakyReLU,

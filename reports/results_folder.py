@@ -14,11 +14,11 @@ is an error (a stale or misplaced result must not go unnoticed).
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from bench.experiments import Experiment
+from bench.regression import load_metrics
 from metrics.errors import InputError
 
 RESULT_FILE = "metrics.json"
@@ -40,19 +40,8 @@ Measured = dict[tuple[str, str], MeasuredRun]  # (row id, run name) -> result
 
 def read_result(path: Path) -> MeasuredRun:
     """One metrics.json, checked: a dict with a flat ``metrics`` dict of numbers or nulls."""
-    try:
-        document = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as error:
-        raise InputError(f"{path}: cannot read ({error.strerror or error.__class__.__name__})") from None
-    except ValueError as error:
-        raise InputError(f"{path}: not valid JSON ({error})") from None
-    if not isinstance(document, dict) or not isinstance(document.get("metrics"), dict):
-        raise InputError(f"{path}: no 'metrics' object (expected a monosf-bench result JSON)")
-    metrics = {}
-    for name, value in document["metrics"].items():
-        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
-            raise InputError(f"{path}: metric {name!r} is {type(value).__name__}, expected a number or null")
-        metrics[name] = None if value is None else float(value)
+    document = load_metrics(path)
+    metrics = {name: None if value is None else float(value) for name, value in document["metrics"].items()}
     protocol = document.get("protocol") if isinstance(document.get("protocol"), dict) else {}
     provenance = document.get("provenance") if isinstance(document.get("provenance"), dict) else {}
     frames = tuple(str(f) for f in document.get("frames") or ())

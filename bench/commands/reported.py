@@ -5,23 +5,6 @@ from __future__ import annotations
 NAME = "reported"
 HELP = "print the numbers published in Hur & Roth 2020 (Tables 1-7, supplementary) as CSV or JSON"
 
-# The brief's columns first; dataset, group, settings and flags tell apart cells such as Table 7's
-# Fl-all on train and on test, and mark parenthesised values.
-OUTPUT_COLUMNS = (
-    "table",
-    "row",
-    "method",
-    "metric",
-    "value",
-    "unit",
-    "source",
-    "dataset",
-    "group",
-    "settings",
-    "flags",
-)
-
-
 def add_arguments(parser) -> None:
     parser.add_argument(
         "--table",
@@ -32,8 +15,10 @@ def add_arguments(parser) -> None:
 
 
 def _csv_fields(record: dict) -> list[str]:
+    from adapters.reported.published import COLUMNS
+
     fields = []
-    for column in OUTPUT_COLUMNS:
+    for column in COLUMNS:
         value = record[column]
         if column == "settings":
             value = ";".join(f"{key}={item}" for key, item in value.items())
@@ -50,7 +35,7 @@ def run(args) -> int:
     import json
     import sys
 
-    from adapters.reported.published import published_values
+    from adapters.reported.published import COLUMNS, published_values
     from metrics.errors import InputError
 
     values = published_values(table=args.table, method=args.method)
@@ -62,7 +47,7 @@ def run(args) -> int:
         sys.stdout.write("\n")
         return 0
     writer = csv.writer(sys.stdout, lineterminator="\n")
-    writer.writerow(OUTPUT_COLUMNS)
+    writer.writerow(COLUMNS)
     for record in records:
         writer.writerow(_csv_fields(record))
     return 0

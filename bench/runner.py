@@ -16,6 +16,8 @@ For each run of each row (:mod:`bench.experiments`) it resolves the checkpoint (
 Changed weights change the checkpoint hash and so every key: a stale entry can never be served.
 Rows that cannot run (published numbers only, unreleased or missing weights, missing data) are listed
 with the reason in ``RESULTS/<experiment>/.run_status.json``.
+``kitti-eigen-test`` rows read the KITTI raw layout, a split file and a GT depth file
+(:mod:`bench.eigen_data`); their ``--frames`` numbers are positions in the split file (0 = first line).
 With ``shard=(i, n)`` only block i of n of the frames is evaluated and results go to
 ``RESULTS/.shards/<experiment>/<row>/<run>/<i>-of-<n>/``; :func:`merge_shards` combines them exactly.
 """
@@ -30,12 +32,14 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from bench import __version__
+from bench import __version__, eigen_data
 from bench.atomic import atomic_output_dir
+from bench.eigen_data import EigenTestData
 from bench.experiments import Experiment, Row, Run
 from bench.frames import shard_frames
 from bench.progress import ProgressBar
 from bench.provenance import digest_of_hashes, sha256_file
+from metrics.depth import get_protocol
 from metrics.errors import InputError
 
 SCENE_FLOW_PROTOCOLS = ("devkit", "selfmonosf")
@@ -70,19 +74,26 @@ class RunnerConfig:
     shard: tuple[int, int] | None = None
     frames: str | None = None
     datasets: dict[str, Path] = field(default_factory=dict)  # explicit dataset -> folder overrides
+    eigen_split: Path | None = None  # kitti-eigen-test: the split file (else found, see bench.eigen_data)
+    eigen_gt: Path | None = None  # kitti-eigen-test: the gt_depths.npz (else found or generated)
 
 
 def _is_kitti_training(path: Path) -> bool:
     return (path / "image_2").is_dir() and (path / "disp_occ_0").is_dir()
 
 
-def resolve_dataset(name: str, config: RunnerConfig) -> tuple[Path | None, str]:
-    """(folder, "") or (None, why not)."""
+def resolve_dataset(name: str, config: RunnerConfig) -> tuple[Path | EigenTestData | None, str]:
+    """(folder or Eigen test set, "") or (None, why not)."""
+    if name == eigen_data.NAME:
+        return eigen_data.resolve_eigen(config.datasets.get(name), config.data_root, config.eigen_split)
     if name in config.datasets:
         path = config.datasets[name]
         return (path, "") if _is_kitti_training(path) else (None, f"{path}: not a KITTI training folder")
     if name not in DATASET_LAYOUTS:
-        return None, f"dataset {name!r} is not runnable here (the runner scores kitti-2015-train)"
+        return (
+            None,
+            f"dataset {name!r} is not runnable here (the runner scores kitti-2015-train, kitti-eigen-test)",
+        )
     if config.data_root is None:
         return None, "no --data-root given"
     for layout in DATASET_LAYOUTS[name]:
@@ -152,6 +163,13 @@ class Runner:
                     why_not = data_why
                 if not why_not and run.protocol not in SCENE_FLOW_PROTOCOLS + DEPTH_PROTOCOLS:
                     why_not = f"protocol {run.protocol!r} has no scorer"
+                if not why_not and isinstance(data, EigenTestData):
+                    if run.protocol not in DEPTH_PROTOCOLS or run.protocol == "kitti-2015":
+                        why_not = f"protocol {run.protocol!r} does not score {eigen_data.NAME}"
+                    else:
+                        axis = get_protocol(run.protocol).gt_depth_axis
+                        cache = self.config.cache_dir
+                        data, why_not = eigen_data.resolve_gt(data, axis, self.config.eigen_gt, cache)
                 planned.append((row, run, checkpoint, data, why_not))
         return planned
 
@@ -179,11 +197,16 @@ class Runner:
         self.statuses += statuses
         return statuses
 
-    def _frames(self, data: Path) -> list[str]:
+    def _frames(self, data: Path | EigenTestData) -> list[str]:
         from adapters.kitti_frames import list_frames
         from bench.frames import parse_frame_spec
 
-        frames = parse_frame_spec(self.config.frames, list_frames(data))
+        if isinstance(data, EigenTestData):
+            ids = data.frame_ids()
+            positions = parse_frame_spec(self.config.frames, [str(i) for i in range(len(ids))])
+            frames = [ids[int(i)] for i in positions]
+        else:
+            frames = parse_frame_spec(self.config.frames, list_frames(data))
         return shard_frames(frames, self.config.shard)
 
     def _result_dir(self, experiment: Experiment, row: Row, run: Run) -> Path:
@@ -193,7 +216,7 @@ class Runner:
         return self.config.results_dir / ".shards" / experiment.id / row.id / run.name / f"{i}-of-{n}"
 
     def _execute(
-        self, experiment: Experiment, row: Row, run: Run, checkpoint: Path | None, data: Path
+        self, experiment: Experiment, row: Row, run: Run, checkpoint: Path | None, data: Path | EigenTestData
     ) -> RunStatus:
         frames = self._frames(data)
         checkpoint_sha = sha256_file(checkpoint) if checkpoint is not None else None
@@ -208,13 +231,18 @@ class Runner:
                 "checkpoint_sha256": checkpoint_sha,
             }
         )
-        inputs = {frame_id: _frame_input_digest(data, frame_id) for frame_id in frames}
+        if isinstance(data, EigenTestData):
+            inputs = {frame_id: eigen_data.input_digest(data, frame_id) for frame_id in frames}
+            gt_hashes = eigen_data.gt_hashes(data)
+        else:
+            inputs = {frame_id: _frame_input_digest(data, frame_id) for frame_id in frames}
+            gt_hashes = _gt_hashes(data, frames)
         result_key = _digest(
             {
                 "prediction": prediction_key,
                 "inputs": inputs,
                 "protocol": run.protocol,
-                "gt": digest_of_hashes(_gt_hashes(data, frames)),
+                "gt": digest_of_hashes(gt_hashes),
                 "frames": frames,
             }
         )
@@ -243,6 +271,16 @@ class Runner:
                         "adapter_description": json.loads((predictions / "adapter.json").read_text()),
                     }
                 )
+                if isinstance(
+                    data, EigenTestData
+                ):  # score-depth saw temporary subset files; name the real ones
+                    document["provenance"]["dataset"] = {
+                        "name": eigen_data.NAME,
+                        "raw_root": str(data.raw_root),
+                        "split": str(data.split_file),
+                        "gt_depths": str(data.gt),
+                        "gt_generated_from_velodyne": data.generate_gt,
+                    }
                 (staging / "score" / "metrics.json").write_text(json.dumps(document, indent=1) + "\n")
         destination = self._result_dir(experiment, row, run)
         with atomic_output_dir(destination) as staging:
@@ -255,7 +293,7 @@ class Runner:
         run: Run,
         checkpoint: Path | None,
         checkpoint_sha: str | None,
-        data: Path,
+        data: Path | EigenTestData,
         inputs: dict[str, str],
         key: str,
         label: str,
@@ -263,7 +301,7 @@ class Runner:
         """Fill the prediction cache entry ``key`` for the frames of ``inputs`` (frame id -> input digest),
         predicting only frames that are missing or whose inputs changed; returns the entry's folder."""
         from adapters import registry
-        from adapters.kitti_frames import load_pair
+        from adapters.kitti_frames import load_pair, load_raw_pair
         from adapters.prediction_files import write_prediction
 
         entry = self.config.cache_dir / "predictions" / key
@@ -290,7 +328,10 @@ class Runner:
         )
         bar = ProgressBar(len(todo), label=f"predict {label}")
         for frame_id in todo:
-            pair = load_pair(data, frame_id, right=adapter.needs_right_images)
+            if isinstance(data, EigenTestData):
+                pair = load_raw_pair(data.raw_root, data.frame(frame_id), right=adapter.needs_right_images)
+            else:
+                pair = load_pair(data, frame_id, right=adapter.needs_right_images)
             start = time.perf_counter()
             prediction = adapter.predict(pair)
             timing[frame_id] = time.perf_counter() - start
@@ -307,13 +348,32 @@ class Runner:
         bar.close()
         return entry
 
-    def _score(self, run: Run, data: Path, predictions: Path, frames: list[str], out: Path) -> None:
+    def _score(
+        self, run: Run, data: Path | EigenTestData, predictions: Path, frames: list[str], out: Path
+    ) -> None:
         import tempfile
 
         from bench.cli import main
 
-        frame_spec = ",".join(str(int(f)) for f in frames)
-        if run.protocol in SCENE_FLOW_PROTOCOLS:
+        if isinstance(data, EigenTestData):
+            with tempfile.TemporaryDirectory(prefix="monosf-eigen-") as tmp:
+                folder = Path(tmp) / "predictions"
+                folder.mkdir()
+                for frame_id in frames:
+                    (folder / f"{frame_id}_10.npz").symlink_to(predictions / f"{frame_id}_10.npz")
+                split, gt = eigen_data.write_subset(data, frames, Path(tmp))
+                args = [
+                    "score-depth",
+                    str(gt),
+                    str(folder),
+                    "--protocol",
+                    run.protocol,
+                    "--split",
+                    str(split),
+                ]
+                code = main([*args, "--calib", str(data.raw_root), "--out", str(out)])
+        elif run.protocol in SCENE_FLOW_PROTOCOLS:
+            frame_spec = ",".join(str(int(f)) for f in frames)
             args = ["score", str(data), str(predictions), "--out", str(out), "--protocol", run.protocol]
             code = main(
                 [*args, "--frames", frame_spec, "--quiet", "--workers", str(max(1, self.config.threads))]

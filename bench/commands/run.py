@@ -15,7 +15,16 @@ def add_arguments(parser) -> None:
         "--data",
         action="append",
         metavar="NAME=DIR",
-        help="dataset folder override, e.g. kitti-2015-train=DIR",
+        help="dataset folder override, e.g. kitti-2015-train=DIR or kitti-eigen-test=KITTI_RAW_ROOT",
+    )
+    parser.add_argument(
+        "--split",
+        help="kitti-eigen-test: split file (default: eigen_test_files.txt found by the layout rules)",
+    )
+    parser.add_argument(
+        "--gt-depths",
+        help="kitti-eigen-test: gt_depths.npz with the protocol's depth axis (default: found beside the split "
+        "or raw root, else generated from velodyne into the cache)",
     )
     parser.add_argument("--checkpoint-dir", help="folder with the official checkpoints (archive layout)")
     parser.add_argument("--results", default="results", help="results folder (default: results/)")
@@ -59,6 +68,8 @@ def run(args) -> int:
         shard=parse_shard(args.shard),
         frames=args.frames,
         datasets=datasets,
+        eigen_split=Path(args.split).resolve() if args.split else None,
+        eigen_gt=Path(args.gt_depths).resolve() if args.gt_depths else None,
     )
     statuses = Runner(config).run_experiment(experiment)
     width = max(len(f"{s.row}/{s.run}") for s in statuses)

@@ -271,9 +271,8 @@ class Runner:
                         "adapter_description": json.loads((predictions / "adapter.json").read_text()),
                     }
                 )
-                if isinstance(
-                    data, EigenTestData
-                ):  # score-depth saw temporary subset files; name the real ones
+                # score-depth saw temporary subset files; name the real ones
+                if isinstance(data, EigenTestData):
                     document["provenance"]["dataset"] = {
                         "name": eigen_data.NAME,
                         "raw_root": str(data.raw_root),
@@ -356,24 +355,9 @@ class Runner:
         from bench.cli import main
 
         if isinstance(data, EigenTestData):
-            with tempfile.TemporaryDirectory(prefix="monosf-eigen-") as tmp:
-                folder = Path(tmp) / "predictions"
-                folder.mkdir()
-                for frame_id in frames:
-                    (folder / f"{frame_id}_10.npz").symlink_to(predictions / f"{frame_id}_10.npz")
-                split, gt = eigen_data.write_subset(data, frames, Path(tmp))
-                args = [
-                    "score-depth",
-                    str(gt),
-                    str(folder),
-                    "--protocol",
-                    run.protocol,
-                    "--split",
-                    str(split),
-                ]
-                code = main([*args, "--calib", str(data.raw_root), "--out", str(out)])
-        elif run.protocol in SCENE_FLOW_PROTOCOLS:
-            frame_spec = ",".join(str(int(f)) for f in frames)
+            return self._score_eigen(run, data, predictions, frames, out)
+        frame_spec = ",".join(str(int(f)) for f in frames)
+        if run.protocol in SCENE_FLOW_PROTOCOLS:
             args = ["score", str(data), str(predictions), "--out", str(out), "--protocol", run.protocol]
             code = main(
                 [*args, "--frames", frame_spec, "--quiet", "--workers", str(max(1, self.config.threads))]
@@ -383,6 +367,25 @@ class Runner:
                 for frame_id in frames:  # exactly this run's frames, whatever else the cache holds
                     (Path(tmp) / f"{frame_id}_10.npz").symlink_to(predictions / f"{frame_id}_10.npz")
                 code = main(["score-depth", str(data), tmp, "--protocol", run.protocol, "--out", str(out)])
+        if code != 0:
+            raise InputError(f"scoring {run.adapter} with {run.protocol} failed (exit {code})")
+
+    def _score_eigen(
+        self, run: Run, data: EigenTestData, predictions: Path, frames: list[str], out: Path
+    ) -> None:
+        """``monosf score-depth`` on exactly this run's frames: their predictions, split lines and GT maps."""
+        import tempfile
+
+        from bench.cli import main
+
+        with tempfile.TemporaryDirectory(prefix="monosf-eigen-") as tmp:
+            folder = Path(tmp) / "predictions"
+            folder.mkdir()
+            for frame_id in frames:
+                (folder / f"{frame_id}_10.npz").symlink_to(predictions / f"{frame_id}_10.npz")
+            split, gt = eigen_data.write_subset(data, frames, Path(tmp))
+            args = ["score-depth", str(gt), str(folder), "--protocol", run.protocol, "--split", str(split)]
+            code = main([*args, "--calib", str(data.raw_root), "--out", str(out)])
         if code != 0:
             raise InputError(f"scoring {run.adapter} with {run.protocol} failed (exit {code})")
 

@@ -98,6 +98,17 @@ def test_table6_eigen_row_runs_from_the_raw_layout_is_cached_and_says_why_withou
     assert main(args) == 0
     assert re.search(r"eigen-self-mono-sf/depth +cached", capsys.readouterr().out)
 
+    # --frames counts split lines: line 1 alone is scored from the cached prediction (GT and split cut to
+    # it) and gives that frame's row of the full run's per_frame.csv.
+    per_frame = (result_dir / "per_frame.csv").read_text().splitlines()
+    header, second = per_frame[0].split(","), per_frame[2].split(",")
+    assert main([*args, "--frames", "1"]) == 0
+    assert re.search(r"eigen-self-mono-sf/depth +done", capsys.readouterr().out)
+    single = json.loads((result_dir / "metrics.json").read_text())
+    assert single["frames"] == [frame_ids[1]] == [second[0]]
+    assert single["metrics"]["abs_rel"] == float(second[header.index("abs_rel")])
+    assert single["metrics"]["a1"] == float(second[header.index("a1")])
+
     # A GT file of the wrong depth axis is refused, and with no GT at all (and no scans) the row says why.
     gt = root / "splits" / "gt_depths.npz"
     lidar = load_gt_depths(gt)

@@ -76,6 +76,7 @@ class RunnerConfig:
     datasets: dict[str, Path] = field(default_factory=dict)  # explicit dataset -> folder overrides
     eigen_split: Path | None = None  # kitti-eigen-test: the split file (else found, see bench.eigen_data)
     eigen_gt: Path | None = None  # kitti-eigen-test: the gt_depths.npz (else found or generated)
+    error_maps: bool = False  # scene-flow results also get the scorer's error images (error_maps/)
 
 
 def _is_kitti_training(path: Path) -> bool:
@@ -244,6 +245,8 @@ class Runner:
                 "protocol": run.protocol,
                 "gt": digest_of_hashes(gt_hashes),
                 "frames": frames,
+                # only when set, so that the keys of results without error images stay as they were
+                **({"error_maps": True} if self.config.error_maps else {}),
             }
         )
         label = f"{experiment.id}/{row.id}/{run.name}"
@@ -359,9 +362,8 @@ class Runner:
         frame_spec = ",".join(str(int(f)) for f in frames)
         if run.protocol in SCENE_FLOW_PROTOCOLS:
             args = ["score", str(data), str(predictions), "--out", str(out), "--protocol", run.protocol]
-            code = main(
-                [*args, "--frames", frame_spec, "--quiet", "--workers", str(max(1, self.config.threads))]
-            )
+            args += ["--frames", frame_spec, "--quiet", "--workers", str(max(1, self.config.threads))]
+            code = main([*args, *(["--error-maps"] if self.config.error_maps else [])])
         else:
             with tempfile.TemporaryDirectory(prefix="monosf-depth-") as tmp:
                 for frame_id in frames:  # exactly this run's frames, whatever else the cache holds

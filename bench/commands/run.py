@@ -30,8 +30,14 @@ def add_arguments(parser) -> None:
     parser.add_argument("--results", default="results", help="results folder (default: results/)")
     parser.add_argument("--cache", help="cache folder (default: RESULTS/.cache)")
     parser.add_argument("--threads", type=int, default=2, help="compute threads (default 2)")
-    parser.add_argument("--frames", help="restrict to these frame numbers, e.g. 0-19")
+    parser.add_argument(
+        "--frames",
+        help="restrict to these frame numbers, e.g. 0-19 (kitti-eigen-test: line positions in the split, from 0)",
+    )
     parser.add_argument("--shard", metavar="I/N", help="evaluate block I of N of the frames")
+    parser.add_argument(
+        "--error-maps", action="store_true", help="scene-flow results also get error and colour images"
+    )
     parser.add_argument(
         "--merge-shards", action="store_true", help="merge finished shard results instead of running"
     )
@@ -70,6 +76,7 @@ def run(args) -> int:
         datasets=datasets,
         eigen_split=Path(args.split).resolve() if args.split else None,
         eigen_gt=Path(args.gt_depths).resolve() if args.gt_depths else None,
+        error_maps=args.error_maps,
     )
     statuses = Runner(config).run_experiment(experiment)
     width = max(len(f"{s.row}/{s.run}") for s in statuses)

@@ -15,13 +15,25 @@ def add_arguments(parser) -> None:
         "--data",
         action="append",
         metavar="NAME=DIR",
-        help="dataset folder override, e.g. kitti-2015-train=DIR",
+        help="dataset folder override, e.g. kitti-2015-train=DIR or kitti-eigen-test=KITTI_RAW_ROOT",
+    )
+    parser.add_argument(
+        "--split",
+        help="kitti-eigen-test: split file (default: eigen_test_files.txt found by the layout rules)",
+    )
+    parser.add_argument(
+        "--gt-depths",
+        help="kitti-eigen-test: gt_depths.npz with the protocol's depth axis (default: found beside the split "
+        "or raw root, else generated from velodyne into the cache)",
     )
     parser.add_argument("--checkpoint-dir", help="folder with the official checkpoints (archive layout)")
     parser.add_argument("--results", default="results", help="results folder (default: results/)")
     parser.add_argument("--cache", help="cache folder (default: RESULTS/.cache)")
     parser.add_argument("--threads", type=int, default=2, help="compute threads (default 2)")
-    parser.add_argument("--frames", help="restrict to these frame numbers, e.g. 0-19")
+    parser.add_argument(
+        "--frames",
+        help="restrict to these frame numbers, e.g. 0-19 (kitti-eigen-test: line positions in the split, from 0)",
+    )
     parser.add_argument("--shard", metavar="I/N", help="evaluate block I of N of the frames")
     parser.add_argument(
         "--error-maps", action="store_true", help="scene-flow results also get error and colour images"
@@ -62,6 +74,8 @@ def run(args) -> int:
         shard=parse_shard(args.shard),
         frames=args.frames,
         datasets=datasets,
+        eigen_split=Path(args.split).resolve() if args.split else None,
+        eigen_gt=Path(args.gt_depths).resolve() if args.gt_depths else None,
         error_maps=args.error_maps,
     )
     statuses = Runner(config).run_experiment(experiment)

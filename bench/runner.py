@@ -401,7 +401,10 @@ def merge_shards(results_dir: Path, experiment: Experiment) -> list[str]:
     if not root.is_dir():
         raise InputError(f"{root}: no shard results to merge")
     for run_dir in sorted(p for p in root.glob("*/*") if p.is_dir()):
-        shards = sorted(p for p in run_dir.iterdir() if p.is_dir())
+        # In shard order (1, 2, ..., 10), not name order: depth results concatenate frames in this order.
+        shards = sorted(
+            (p for p in run_dir.iterdir() if p.is_dir()), key=lambda p: int(p.name.split("-of-")[0])
+        )
         counts = {p.name.split("-of-")[1] for p in shards}
         if len(counts) != 1 or len(shards) != int(next(iter(counts))):
             raise InputError(f"{run_dir}: incomplete shard set ({', '.join(p.name for p in shards)})")

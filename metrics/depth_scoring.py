@@ -23,13 +23,17 @@ class DepthResult:
 
     def scale_ratios(self) -> dict[str, float] | None:
         """Median and standard deviation of the median-scaling ratios (monodepth2 prints both), if used."""
-        ratios = [f.scale_ratio for f in self.frames if f.scale_ratio is not None]
-        if not ratios:
-            return None
-        return {
-            "median": float(np.median(ratios)),
-            "std": float(np.std(np.array(ratios) / np.median(ratios))),
-        }
+        return scale_ratio_summary([f.scale_ratio for f in self.frames if f.scale_ratio is not None])
+
+
+def scale_ratio_summary(ratios: list[float]) -> dict[str, float] | None:
+    """``{"median": median(r), "std": std(r / median(r))}`` of per-frame scaling ratios, or None without any."""
+    if not ratios:
+        return None
+    return {
+        "median": float(np.median(ratios)),
+        "std": float(np.std(np.array(ratios) / np.median(ratios))),
+    }
 
 
 def _identity(items: Iterable[str]) -> Iterator[str]:

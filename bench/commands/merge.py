@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 NAME = "merge"
-HELP = "merge `monosf score` results of disjoint frame sets (e.g. --frames shards) into one exact result"
+HELP = (
+    "merge `monosf score` or `monosf score-depth` results of consecutive frame shards into one exact result"
+)
 
 
 def add_arguments(parser) -> None:
@@ -19,6 +21,8 @@ def run(args) -> int:
     from metrics.kitti_folder import FolderScore
     from reports import kitti_table
 
+    if _is_depth_result(args.results[0]):
+        return _merge_depth(args)
     loaded = [load_result(path) for path in args.results]
     sources = [document.get("provenance", {}).get("sources", {}) for _, document in loaded]
     for path, source in zip(args.results[1:], sources[1:], strict=True):
@@ -29,4 +33,35 @@ def run(args) -> int:
         document = write_score(staging, merged, sources[0])
     if not args.quiet:
         print(kitti_table.to_text(document["metrics"], merged.protocol), end="")
+    return 0
+
+
+def _is_depth_result(path) -> bool:
+    import json
+    from pathlib import Path
+
+    document_path = Path(path) / "metrics.json"
+    try:
+        return json.loads(document_path.read_text()).get("schema") == "monosf-bench/depth/1"
+    except (OSError, ValueError, AttributeError):
+        return False  # load_result reports the problem
+
+
+def _merge_depth(args) -> int:
+    import json
+    from pathlib import Path
+
+    from bench.atomic import atomic_output_dir
+    from bench.depth_merge import merge_depth_results, per_frame_text
+    from reports.depth_table import render_latex, render_markdown
+
+    document, rows = merge_depth_results([Path(p) for p in args.results])
+    label = Path(args.out).name
+    with atomic_output_dir(args.out) as staging:
+        (staging / "metrics.json").write_text(json.dumps(document, indent=2) + "\n")
+        (staging / "per_frame.csv").write_text(per_frame_text(rows))
+        (staging / "table.md").write_text(render_markdown(document, label))
+        (staging / "table.tex").write_text(render_latex(document, label))
+    if not args.quiet:
+        print(render_markdown(document, label), end="")
     return 0

@@ -80,64 +80,88 @@ def count_outliers(outlier: np.ndarray, foreground: np.ndarray, est: np.ndarray)
     )  # fmt: skip
 
 
-def _evaluate_map(metric: str, gt: FrameGroundTruth, pred: PredictionMap, fill: BackgroundFill, gt_kind: str):
-    """(outlier per GT pixel, est per GT pixel, GT flat indices) of one D1/D2/Fl benchmark."""
-    sparse = gt.maps[_GT_OF[metric].format(gt_kind)]
-    index = sparse.index
+def _estimates_at(pred: PredictionMap, fill: BackgroundFill, index: np.ndarray, width: int):
+    """(hole-filled estimate in px, originally valid) at flat pixel indices ``index``."""
     channels = 2 if pred.is_flow else 1
     est = pred.valid.reshape(-1)[index]
     gathered = pred.raw.reshape(-1, channels)[index]
     filled_valid = est.copy()
     holes = np.flatnonzero(~est)
     if holes.size:  # only pixels the prediction lacks need the devkit's hole filling
-        rows, cols = np.divmod(index[holes], gt.shape[1])
+        rows, cols = np.divmod(index[holes], width)
         values, ok = fill.at(pred.raw, rows, cols)
         gathered[holes] = values.reshape(-1, channels)
         filled_valid[holes] = ok
     filled = pred.decode(gathered)
     if pred.is_flow:
         filled[~filled_valid] = 0.0  # invalid flow reads as (0, 0) in the devkit
-        outlier = flow_outliers(sparse.values, filled)
     else:
         filled = filled[:, 0]
         filled[~filled_valid] = -1.0  # the devkit's invalid disparity
-        outlier = disparity_outliers(sparse.values, filled)
-    return outlier, est, index
+    return filled, est
+
+
+def _subset_positions(superset: np.ndarray, index: np.ndarray, size: int) -> np.ndarray | None:
+    """Positions of ``index`` in ``superset`` (flat pixel indices of one image), or None if not a subset."""
+    lookup = np.full(size, -1, dtype=np.int32)
+    lookup[superset] = np.arange(superset.size, dtype=np.int32)
+    positions = lookup[index]
+    return positions if (positions >= 0).all() else None
 
 
 def score_frame(gt: FrameGroundTruth, pred: FramePrediction) -> dict[str, np.ndarray]:
     """The 12 integer counts of every benchmark the prediction allows, for one frame."""
     present = [f for f in ("disp_0", "disp_1", "flow") if getattr(pred, f) is not None]
     wanted = benchmarks_for(present)
-    fills = {folder: BackgroundFill(getattr(pred, folder).valid) for folder in present}
     counts: dict[str, np.ndarray] = {}
-    per_map: dict[tuple[str, str], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-    for bench in wanted:
-        if bench.metric == "SF":
+    per_map: dict[tuple[str, str], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
+    width = gt.shape[1]
+    size = gt.shape[0] * width
+    for metric in ("D1", "D2", "Fl"):
+        if not any(b.metric == metric for b in wanted):
             continue
-        folder = _PRED_OF[bench.metric]
-        outlier, est, index = _evaluate_map(bench.metric, gt, getattr(pred, folder), fills[folder], bench.gt)
-        per_map[bench.metric, bench.gt] = (outlier, est, index)
-        counts[bench.name] = count_outliers(outlier, gt.foreground(index), est)
+        prediction = getattr(pred, _PRED_OF[metric])
+        fill = BackgroundFill(prediction.valid)
+        occ = gt.maps[_GT_OF[metric].format("occ")]
+        filled_occ, est_occ = _estimates_at(prediction, fill, occ.index, width)
+        foreground_occ = gt.foreground(occ.index)
+        for kind in ("occ", "noc"):
+            sparse = gt.maps[_GT_OF[metric].format(kind)]
+            # noc pixels are normally a subset of occ ones: reuse their filled estimates.
+            positions = None if kind == "occ" else _subset_positions(occ.index, sparse.index, size)
+            if kind == "occ":
+                filled, est, foreground = filled_occ, est_occ, foreground_occ
+            elif positions is not None:
+                filled, est, foreground = filled_occ[positions], est_occ[positions], foreground_occ[positions]
+            else:
+                filled, est = _estimates_at(prediction, fill, sparse.index, width)
+                foreground = gt.foreground(sparse.index)
+            if prediction.is_flow:
+                outlier = flow_outliers(sparse.values, filled)
+            else:
+                outlier = disparity_outliers(sparse.values, filled)
+            per_map[metric, kind] = (outlier, est, sparse.index, foreground)
     for bench in wanted:
         if bench.metric == "SF":
             counts[bench.name] = _scene_flow_counts(gt, per_map, bench.gt)
+        else:
+            outlier, est, _, foreground = per_map[bench.metric, bench.gt]
+            counts[bench.name] = count_outliers(outlier, foreground, est)
     return counts
 
 
 def _scene_flow_counts(gt: FrameGroundTruth, per_map, gt_kind: str) -> np.ndarray:
+    """SF over D1's GT pixels that also have D2 and Fl GT; outlier if any of the three is; est = D1's."""
     size = gt.shape[0] * gt.shape[1]
-    all_valid = np.ones(size, dtype=bool)
-    any_outlier = np.zeros(size, dtype=bool)
-    est = None
-    for metric in ("D1", "D2", "Fl"):
-        outlier, est_m, index = per_map[metric, gt_kind]
+    outlier_d1, est_d1, index_d1, foreground_d1 = per_map["D1", gt_kind]
+    keep = np.ones(index_d1.size, dtype=bool)
+    any_outlier = outlier_d1.copy()
+    for metric in ("D2", "Fl"):
+        outlier, _, index, _ = per_map[metric, gt_kind]
         valid = np.zeros(size, dtype=bool)
         valid[index] = True
-        all_valid &= valid
-        any_outlier[index[outlier]] = True
-        if metric == "D1":
-            est = np.zeros(size, dtype=bool)
-            est[index] = est_m
-    index = np.flatnonzero(all_valid)
-    return count_outliers(any_outlier[index], gt.foreground(index), est[index])
+        is_outlier = np.zeros(size, dtype=bool)
+        is_outlier[index[outlier]] = True
+        keep &= valid[index_d1]
+        any_outlier |= is_outlier[index_d1]
+    return count_outliers(any_outlier[keep], foreground_d1[keep], est_d1[keep])

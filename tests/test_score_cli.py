@@ -73,7 +73,7 @@ def test_workers_zip_and_gt_cache_give_identical_results(example):
     assert _score(gt, archive, tmp / "zipped") == 0
     cache = tmp / "cache"
     assert _score(gt, pred, tmp / "cold", "--gt-cache", str(cache)) == 0
-    assert len(list(cache.glob("*.npz"))) == 4
+    assert len(list(cache.glob("*.gt"))) == 4
     assert _score(gt, pred, tmp / "warm", "--gt-cache", str(cache)) == 0
     reference = (tmp / "single" / "devkit" / "stats_scene_flow_occ.txt").read_bytes()
     for run in ("parallel", "zipped", "cold", "warm"):
@@ -91,7 +91,7 @@ def test_gt_cache_is_invalidated_when_a_gt_file_changes(example):
     cv2.imwrite(str(path), raw)
     assert _score(gt, pred, tmp / "after", "--gt-cache", str(cache)) == 0
     assert _score(gt, pred, tmp / "uncached") == 0
-    assert len(list(cache.glob("*.npz"))) == 5
+    assert len(list(cache.glob("*.gt"))) == 5
     after = (tmp / "after" / "devkit" / "stats_disp_occ_0.txt").read_bytes()
     assert after == (tmp / "uncached" / "devkit" / "stats_disp_occ_0.txt").read_bytes()
     assert after != (tmp / "before" / "devkit" / "stats_disp_occ_0.txt").read_bytes()

@@ -81,7 +81,7 @@ def main() -> int:
             score.append(run_score(gt, pred, root / f"score{i}"))
             cached.append(run_score(gt, pred, root / f"cached{i}", "--gt-cache", str(cache)))
         peak_kib = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-        cache_bytes = sum(p.stat().st_size for p in cache.glob("*.npz"))
+        cache_bytes = sum(p.stat().st_size for p in cache.glob("*.gt"))
     decode_s, score_s, cached_s = (statistics.median(v) for v in (decode, score, cached))
     result = {
         "frames": args.frames,

@@ -5,6 +5,7 @@ from __future__ import annotations
 NAME = "reported"
 HELP = "print the numbers published in Hur & Roth 2020 (Tables 1-7, supplementary) as CSV or JSON"
 
+
 def add_arguments(parser) -> None:
     parser.add_argument(
         "--table",

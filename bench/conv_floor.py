@@ -16,7 +16,7 @@ from __future__ import annotations
 import time
 from dataclasses import asdict, dataclass
 
-from bench.host_load import HostLoad, run_quietly
+from bench.host_load import HostLoad, run_quietly, should_retake
 from bench.timing import time_function
 
 PYRAMID_CHANNELS = (3, 32, 64, 96, 128, 192, 256)
@@ -263,12 +263,7 @@ def paired_floor_ratios(
                     conv(x)
                     floor_s += (timer() - start) * count
             share = load.foreign_share
-            if (
-                max_foreign is not None
-                and share is not None
-                and share > max_foreign
-                and time.monotonic() < deadline
-            ):
+            if should_retake(share, max_foreign, deadline):
                 rejected += 1
                 continue
             forwards.append(forward_s)

@@ -86,6 +86,14 @@ def foreign_share_now(seconds: float = 0.5) -> float | None:
     return load.foreign_share
 
 
+def should_retake(share: float | None, max_foreign: float | None, deadline: float) -> bool:
+    """Whether a sample taken while other processes used ``share`` of our cores must be taken again: only
+    with a ``max_foreign`` limit, a known share above it, and time left before ``deadline`` (monotonic)."""
+    return (
+        max_foreign is not None and share is not None and share > max_foreign and time.monotonic() < deadline
+    )
+
+
 def run_quietly(fn, max_foreign: float | None, patience_s: float = 300.0):
     """Run ``fn()`` under :class:`HostLoad`; while other processes took more than ``max_foreign`` of our
     cores and ``patience_s`` has not passed, wait a moment and run it again.
@@ -99,6 +107,6 @@ def run_quietly(fn, max_foreign: float | None, patience_s: float = 300.0):
         with HostLoad() as load:
             result = fn()
         share = load.foreign_share
-        if max_foreign is None or share is None or share <= max_foreign or time.monotonic() >= deadline:
+        if not should_retake(share, max_foreign, deadline):
             return result, share, attempts
         time.sleep(0.5)

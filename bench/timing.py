@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bench.host_load import HostLoad
+from bench.host_load import HostLoad, should_retake
 from bench.provenance import cpu_flags, environment
 from bench.threads import pin_threads
 
@@ -123,12 +123,7 @@ def time_function(
             fn()
             elapsed = timer() - start
         share = load.foreign_share
-        if (
-            max_foreign is not None
-            and share is not None
-            and share > max_foreign
-            and time.monotonic() < deadline
-        ):
+        if should_retake(share, max_foreign, deadline):
             rejected += 1
             time.sleep(0.2)
             continue

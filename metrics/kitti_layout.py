@@ -96,7 +96,10 @@ class PredictionSource:
                         self._members.setdefault(f"{parts[depth]}/{parts[depth + 1]}", member)
         elif not self.location.is_dir():
             raise InputError(f"{self.location}: prediction folder or .zip not found")
-        self.folders = tuple(f for f in PRED_FOLDERS if self._folder_names(f) is not None)
+        # Listed once: completeness checks and the workers' frame lookups reuse it.
+        listings = {f: self._folder_names(f) for f in PRED_FOLDERS}
+        self.folders = tuple(f for f in PRED_FOLDERS if listings[f] is not None)
+        self._frame_ids = {f: _ids_in(listings[f]) for f in self.folders}
         if not self.folders:
             raise InputError(f"{self.location}: no disp_0/, disp_1/ or flow/ prediction folder")
 
@@ -108,7 +111,7 @@ class PredictionSource:
         return os.listdir(path) if path.is_dir() else None
 
     def frame_ids(self, folder: str) -> set[str]:
-        return _ids_in(self._folder_names(folder) or [])
+        return self._frame_ids.get(folder, set())
 
     def folder_label(self, folder: str) -> str:
         return f"{self.location}:{folder}/" if self._zip is not None else f"{self.location / folder}/"

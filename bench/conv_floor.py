@@ -227,6 +227,7 @@ def paired_floor_ratios(
     clock: str = "wall",
     max_foreign: float | None = None,
     patience_s: float = 300.0,
+    warm: bool = True,
 ) -> dict:
     """forward / floor measured side by side: each round times one forward, then every convolution once.
 
@@ -236,6 +237,13 @@ def paired_floor_ratios(
     shape x count (one warm-up call of everything precedes the first round). With ``max_foreign``, a
     round during which other processes used more than that share of our cores is discarded and retaken
     (until ``patience_s``).
+
+    With ``warm`` (the default) every timed call, the forward and each convolution, directly follows an
+    untimed call of the same thing, as in the unpaired medians (:func:`measure_conv_floor`,
+    :func:`bench.timing.time_function`). Without it the forward is timed right after the previous round's
+    convolutions, with their data in the caches instead of its own: measured here (2 threads, bf16) that
+    first forward was 20-40 % slower than the next one, which made the paired bf16 ratio 0.36 where the
+    warm rule gives 0.28 in the same rounds.
     """
     import torch
 
@@ -254,11 +262,15 @@ def paired_floor_ratios(
             conv(x)
         while len(ratios) < rounds:
             with HostLoad() as load:
+                if warm:
+                    forward()
                 start = timer()
                 forward()
                 forward_s = timer() - start
                 floor_s = 0.0
                 for (conv, x), count in prepared:
+                    if warm:
+                        conv(x)
                     start = timer()
                     conv(x)
                     floor_s += (timer() - start) * count
@@ -274,6 +286,7 @@ def paired_floor_ratios(
         "forward_over_floor_paired": stats.median_s,
         "forward_over_floor_paired_iqr": stats.iqr_s,
         "rounds": rounds,
+        "warm": warm,
         "rejected_rounds": rejected,
         "ratios": list(stats.samples_s),
         "forward_s": forwards,

@@ -4,7 +4,15 @@ from __future__ import annotations
 
 from collections import Counter
 
-from bench.conv_floor import ConvShape, measure_conv_floor, selfmonosf_convolutions, total_gflop
+import pytest
+
+from bench.conv_floor import (
+    ConvShape,
+    measure_conv_floor,
+    paired_floor_ratios,
+    selfmonosf_convolutions,
+    total_gflop,
+)
 
 
 def test_forward_holds_152_4_gflop_in_59_convolutions_run_236_times():
@@ -65,3 +73,23 @@ def test_measured_floor_is_the_count_weighted_sum_of_medians():
     assert [row["name"] for row in floor.per_conv] == ["a", "b"]
     assert floor.total_s == sum(row["median_s"] * row["count"] for row in floor.per_conv)
     assert all(row["median_s"] > 0 for row in floor.per_conv)
+
+
+@pytest.mark.parametrize(("warm", "calls_per_round"), [(True, 2), (False, 1)])
+def test_paired_rounds_time_a_warm_forward_against_the_floor(warm, calls_per_round):
+    import torch
+
+    shapes = [ConvShape("a", 4, 8, 16, 16, count=3)]
+    conv = torch.nn.Conv2d(3, 3, 3, padding=1)
+    image = torch.ones(1, 3, 32, 32)
+    calls = []
+
+    def forward():
+        calls.append(1)
+        return conv(image)
+
+    paired = paired_floor_ratios(forward, shapes=shapes, rounds=3, warm=warm)
+    assert len(calls) == 1 + 3 * calls_per_round  # one warm-up of everything before the first round
+    assert paired["warm"] is warm
+    assert paired["ratios"] == [f / c for f, c in zip(paired["forward_s"], paired["floor_s"], strict=True)]
+    assert paired["forward_over_floor_paired"] == sorted(paired["ratios"])[1]

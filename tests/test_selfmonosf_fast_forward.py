@@ -23,6 +23,7 @@ from adapters.selfmonosf.fast_forward import (
     bf16_supported,
     cat_channels_last,
     fuse_conv_leaky_relu,
+    mirrored_batch,
     swap_frames,
 )
 from adapters.selfmonosf.layers import conv
@@ -102,6 +103,18 @@ def test_channels_last_concatenation_and_frame_swap():
     assert torch.equal(joined, torch.cat(parts, dim=1))
     batch = torch.arange(4.0).view(4, 1, 1, 1)
     assert swap_frames(batch).flatten().tolist() == [2.0, 3.0, 0.0, 1.0]  # t <-> t+1, per pass
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.bfloat16])
+def test_mirrored_batch_by_hand(dtype):
+    image_t = torch.arange(6.0).view(1, 1, 2, 3).repeat(1, 3, 1, 1)  # rows [0 1 2], [3 4 5]
+    image_t1 = -image_t
+    batch = mirrored_batch(image_t, image_t1, dtype)
+    assert batch.dtype == dtype and batch.is_contiguous(memory_format=torch.channels_last)
+    assert batch[:, 0, 0].float().tolist() == [[0, 1, 2], [2, 1, 0], [0, -1, -2], [-2, -1, 0]]
+    assert batch[1, 2, 1].float().tolist() == [5, 4, 3]
+    with pytest.raises(ValueError, match="equal"):
+        mirrored_batch(image_t, image_t1[..., :2], dtype)
 
 
 @pytest.fixture(scope="module")

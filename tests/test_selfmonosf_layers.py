@@ -97,6 +97,25 @@ def test_half_pixel_shift_keeps_interior_pixels_and_drops_partly_outside_ones():
     assert warped[..., 7].abs().max().item() == 0.0  # half of its bilinear weight lies outside
 
 
+@pytest.mark.parametrize("sf_x", [0.5, 1.0, -2.25])
+@pytest.mark.parametrize("threshold", [1.0, 0.999, 0.4])
+def test_mask_in_the_grid_equals_masking_the_result(sf_x, threshold):
+    x, sf, disp, k = warp_inputs(sf_x)
+    multiplied = warp_by_scene_flow(x, sf, disp, k, input_size=(4, 8), mask_threshold=threshold)
+    in_grid = warp_by_scene_flow(
+        x, sf, disp, k, input_size=(4, 8), mask_threshold=threshold, mask_in_grid=True
+    )
+    assert torch.equal(in_grid, multiplied)
+    if threshold > 0.5:  # every shift leaves a border column less than half covered
+        assert (multiplied == 0).any()
+
+
+def test_mask_in_the_grid_needs_two_pixels_per_side():
+    x, sf, disp, k = warp_inputs(1.0)
+    with pytest.raises(ValueError, match="2 x 2"):
+        warp_by_scene_flow(x[:, :, :1], sf[:, :, :1], disp[:, :, :1], k, (4, 8), mask_in_grid=True)
+
+
 def test_level_intrinsics_scale_with_the_feature_size():
     # The same scene at half the input size: K is halved inside the layer, the 1-pixel shift stays 1 pixel.
     x, sf, disp, k_level = warp_inputs(1.0)

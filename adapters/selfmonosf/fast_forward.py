@@ -53,6 +53,24 @@ def bf16_supported() -> bool:
         return False
 
 
+def mirrored_batch(image_t: torch.Tensor, image_t1: torch.Tensor, dtype: torch.dtype) -> torch.Tensor:
+    """The channels-last batch ``[t, t mirrored, t+1, t+1 mirrored]`` of two 1 x 3 x H x W images in ``dtype``.
+
+    Written in place: the frames are converted once, and the mirrored copies are taken from the
+    converted ones (same memory layout: 2x faster than concatenating and converting the four).
+    """
+    if image_t.shape != image_t1.shape or image_t.dim() != 4 or image_t.shape[0] != 1:
+        raise ValueError(
+            f"expected two equal 1 x C x H x W images, got {tuple(image_t.shape)}, {tuple(image_t1.shape)}"
+        )
+    _, channels, height, width = image_t.shape
+    images = torch.empty(4, height, width, channels, dtype=dtype).permute(0, 3, 1, 2)
+    images[0].copy_(image_t[0])
+    images[2].copy_(image_t1[0])
+    images[1::2].copy_(images[0::2].flip(3))
+    return images
+
+
 def swap_frames(x: torch.Tensor) -> torch.Tensor:
     """The batch reordered as ``SWAP`` (each sample's partner frame): two contiguous half-batch copies."""
     return torch.cat([x[2:], x[:2]])
@@ -131,7 +149,9 @@ class FeatureWarp(nn.Module):
         self.mask_threshold = float(mask_threshold)
 
     def forward(self, x, scene_flow, disp, k, input_size: tuple[int, int]) -> torch.Tensor:
-        warped = warp_by_scene_flow(x.float(), scene_flow, disp, k, input_size, self.mask_threshold)
+        warped = warp_by_scene_flow(
+            x.float(), scene_flow, disp, k, input_size, self.mask_threshold, mask_in_grid=True
+        )
         return warped.to(x.dtype)
 
 
@@ -222,8 +242,7 @@ class FastTestTimeForward(nn.Module):
         k_t1_flip: torch.Tensor,
     ) -> dict[str, list[torch.Tensor]]:
         input_size = (int(image_t.shape[2]), int(image_t.shape[3]))
-        images = torch.cat([image_t, torch.flip(image_t, [3]), image_t1, torch.flip(image_t1, [3])])
-        images = images.to(self.dtype).contiguous(memory_format=torch.channels_last)
+        images = mirrored_batch(image_t, image_t1, self.dtype)
         k = torch.cat([k_t, k_t_flip, k_t1, k_t1_flip])
         pyramid = self.pyramid(images)
         x = pyramid[0]  # level 0: the raw partner features are correlated, nothing is warped

@@ -25,6 +25,11 @@ OFFICIAL_MASK_THRESHOLD = 1.0
 ROBUST_MASK_THRESHOLD = 0.999
 
 
+# A normalised sampling coordinate whose bilinear taps all lie outside any map at least 2 px wide/high
+# (pixel -3.5 * (size - 1)): grid_sample with zero padding returns exactly 0 there.
+OUTSIDE = -8.0
+
+
 def warp_by_scene_flow(
     x: torch.Tensor,
     scene_flow: torch.Tensor,
@@ -32,9 +37,15 @@ def warp_by_scene_flow(
     k: torch.Tensor,
     input_size: tuple[int, int],
     mask_threshold: float = OFFICIAL_MASK_THRESHOLD,
+    mask_in_grid: bool = False,
 ) -> torch.Tensor:
     """Warp features ``x`` (B x C x h x w) by ``scene_flow`` (B x 3 x h x w, metres) and ``disp`` (B x 1 x h x w,
-    fraction of the width); ``k`` is B x 3 x 3 for the network input of ``input_size`` = (H_in, W_in)."""
+    fraction of the width); ``k`` is B x 3 x 3 for the network input of ``input_size`` = (H_in, W_in).
+
+    ``mask_in_grid`` applies step 5 to the grid instead of the result: masked pixels sample at
+    :data:`OUTSIDE`, which yields 0 as ``warped * 0`` does (up to the sign of zero), and saves a pass over
+    the C-channel result. The reference arrangement (and its ONNX export) keeps the multiplication.
+    """
     _, _, h, w = x.shape
     k_level = geometry.scale_intrinsics(k, h / input_size[0], w / input_size[1])
     depth = geometry.disparity_to_depth(disp * w, k_level[:, 0, 0])
@@ -43,6 +54,14 @@ def warp_by_scene_flow(
     grid_u = pixels[:, 0:1] / (w - 1) * 2 - 1
     grid_v = pixels[:, 1:2] / (h - 1) * 2 - 1
     grid = torch.cat([grid_u, grid_v], dim=1).permute(0, 2, 3, 1)
+    if mask_in_grid:
+        if min(h, w) < 2:
+            raise ValueError(f"mask_in_grid needs maps of at least 2 x 2 pixels, got {h} x {w}")
+        coverage = F.grid_sample(
+            torch.ones_like(x[:, 0:1]), grid, mode="bilinear", padding_mode="zeros", align_corners=True
+        )
+        grid = torch.where((coverage >= mask_threshold).permute(0, 2, 3, 1), grid, OUTSIDE)
+        return F.grid_sample(x, grid, mode="bilinear", padding_mode="zeros", align_corners=True)
     warped = F.grid_sample(x, grid, mode="bilinear", padding_mode="zeros", align_corners=True)
     coverage = F.grid_sample(
         torch.ones_like(x[:, 0:1]), grid, mode="bilinear", padding_mode="zeros", align_corners=True

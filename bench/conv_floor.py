@@ -228,22 +228,29 @@ def paired_floor_ratios(
     max_foreign: float | None = None,
     patience_s: float = 300.0,
     warm: bool = True,
+    forward_repeats: int | None = None,
 ) -> dict:
-    """forward / floor measured side by side: each round times one forward, then every convolution once.
+    """forward / floor measured side by side: each round times the forward, then every convolution once.
 
-    On a shared host the load changes over seconds; a ratio taken within one round (about two forwards
-    long) sees nearly the same load in numerator and denominator, so the median of the per-round ratios
-    is robust where separately measured medians are not. Each round's floor sums single timings of each
-    shape x count (one warm-up call of everything precedes the first round). With ``max_foreign``, a
-    round during which other processes used more than that share of our cores is discarded and retaken
-    (until ``patience_s``).
+    On a shared host the load changes over seconds; a ratio taken within one round sees nearly the same
+    load in numerator and denominator, so the median of the per-round ratios is robust where separately
+    measured medians are not. Each round's floor sums single timings of each shape x count (one warm-up
+    call of everything precedes the first round). With ``max_foreign``, a round during which other
+    processes used more than that share of our cores is discarded and retaken (until ``patience_s``).
 
-    With ``warm`` (the default) every timed call, the forward and each convolution, directly follows an
-    untimed call of the same thing, as in the unpaired medians (:func:`measure_conv_floor`,
-    :func:`bench.timing.time_function`). Without it the forward is timed right after the previous round's
-    convolutions, with their data in the caches instead of its own: measured here (2 threads, bf16) that
-    first forward was 20-40 % slower than the next one, which made the paired bf16 ratio 0.36 where the
-    warm rule gives 0.28 in the same rounds.
+    Two rules make both halves of a round comparable:
+
+    * ``warm`` (the default): every timed call, the forward and each convolution, directly follows an
+      untimed call of the same thing, as in the unpaired medians (:func:`measure_conv_floor` and
+      :func:`bench.timing.time_function` time after warm-ups). Without it the forward is timed with the
+      previous round's convolution data in the caches and each convolution cold: at 1 thread (CPU time)
+      the floor of a cold round measured 8-15 % above a warm one, the forward right after it ~8 % above
+      the next one.
+    * ``forward_repeats`` (default: floor / forward of the warm-up pass, rounded, at least 1) forwards
+      are timed per round and their mean is the round's forward, so both halves span about the same
+      time: a 0.15 s bf16 forward against a 0.9 s floor otherwise samples a much shorter stretch of the
+      host's load than its denominator (measured, 2 threads, bf16, interleaved rounds: IQR of the
+      per-round ratios 0.086 with one cold forward, 0.069 warm, 0.052 warm with 3 repeats).
     """
     import torch
 
@@ -251,22 +258,32 @@ def paired_floor_ratios(
 
     if rounds < 1:
         raise ValueError(f"rounds must be >= 1, got {rounds}")
+    if forward_repeats is not None and forward_repeats < 1:
+        raise ValueError(f"forward_repeats must be >= 1, got {forward_repeats}")
     shapes = selfmonosf_convolutions() if shapes is None else shapes
     timer = CLOCKS[clock]
     prepared = [(build_convolution(shape), shape.count) for shape in shapes]
     ratios, forwards, floors, rejected = [], [], [], 0
     deadline = time.monotonic() + patience_s
     with torch.no_grad():
+        start = timer()
         forward()
-        for (conv, x), _ in prepared:
+        warmup_forward_s = timer() - start
+        warmup_floor_s = 0.0
+        for (conv, x), count in prepared:
+            start = timer()
             conv(x)
+            warmup_floor_s += (timer() - start) * count
+        if forward_repeats is None:
+            forward_repeats = max(1, round(warmup_floor_s / max(warmup_forward_s, 1e-9)))
         while len(ratios) < rounds:
             with HostLoad() as load:
                 if warm:
                     forward()
                 start = timer()
-                forward()
-                forward_s = timer() - start
+                for _ in range(forward_repeats):
+                    forward()
+                forward_s = (timer() - start) / forward_repeats
                 floor_s = 0.0
                 for (conv, x), count in prepared:
                     if warm:
@@ -287,6 +304,7 @@ def paired_floor_ratios(
         "forward_over_floor_paired_iqr": stats.iqr_s,
         "rounds": rounds,
         "warm": warm,
+        "forward_repeats": forward_repeats,
         "rejected_rounds": rejected,
         "ratios": list(stats.samples_s),
         "forward_s": forwards,

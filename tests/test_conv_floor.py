@@ -75,8 +75,8 @@ def test_measured_floor_is_the_count_weighted_sum_of_medians():
     assert all(row["median_s"] > 0 for row in floor.per_conv)
 
 
-@pytest.mark.parametrize(("warm", "calls_per_round"), [(True, 2), (False, 1)])
-def test_paired_rounds_time_a_warm_forward_against_the_floor(warm, calls_per_round):
+@pytest.mark.parametrize(("warm", "repeats", "calls_per_round"), [(True, 3, 4), (False, 3, 3), (False, 1, 1)])
+def test_paired_rounds_time_warm_repeated_forwards_against_the_floor(warm, repeats, calls_per_round):
     import torch
 
     shapes = [ConvShape("a", 4, 8, 16, 16, count=3)]
@@ -88,8 +88,18 @@ def test_paired_rounds_time_a_warm_forward_against_the_floor(warm, calls_per_rou
         calls.append(1)
         return conv(image)
 
-    paired = paired_floor_ratios(forward, shapes=shapes, rounds=3, warm=warm)
+    paired = paired_floor_ratios(forward, shapes=shapes, rounds=3, warm=warm, forward_repeats=repeats)
     assert len(calls) == 1 + 3 * calls_per_round  # one warm-up of everything before the first round
-    assert paired["warm"] is warm
+    assert paired["warm"] is warm and paired["forward_repeats"] == repeats
     assert paired["ratios"] == [f / c for f, c in zip(paired["forward_s"], paired["floor_s"], strict=True)]
     assert paired["forward_over_floor_paired"] == sorted(paired["ratios"])[1]
+
+
+def test_paired_rounds_choose_repeats_from_the_warm_up_durations():
+    import time
+
+    shapes = [ConvShape("a", 4, 8, 16, 16, count=1)]  # a floor of microseconds
+    paired = paired_floor_ratios(lambda: time.sleep(0.02), shapes=shapes, rounds=1)
+    assert paired["forward_repeats"] == 1  # round(floor / forward) = 0: at least one forward
+    with pytest.raises(ValueError, match="forward_repeats"):
+        paired_floor_ratios(lambda: None, shapes=shapes, rounds=1, forward_repeats=0)

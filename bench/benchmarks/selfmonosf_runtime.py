@@ -12,6 +12,11 @@ only when other processes used at most ``--max-foreign`` of our cores meanwhile
 ``--samples`` clean samples) and reports the median and IQR of the clean samples and each variant's
 median / floor median. Same network input as ``monosf bench`` (the synthetic KITTI-sized pair).
 ``--threads 1 --clock cpu --max-foreign 1`` gives the contention-robust single-core CPU-time ratios.
+
+A further item, ``forward-convs``, is the lower bound of the fast forward: the floor's convolutions as the
+fast forward executes them (each shape once, as one batch of its ``count`` samples, channels-last fp32
+through oneDNN's fused convolution + LeakyReLU) and nothing else; its ratio to the floor is the best
+``forward / floor`` any fp32 forward built on these kernels can reach.
 """
 
 from __future__ import annotations
@@ -56,6 +61,12 @@ def run(
         for name, options in variants.items()
     }
     convolutions = [(build_convolution(shape), shape.count) for shape in selfmonosf_convolutions()]
+    fused = torch.ops.mkldnn._convolution_pointwise
+    batched = []  # (input of batch `count`, channels-last weight, bias, padding, stride, dilation)
+    for (conv, x), count in convolutions:
+        batch = x.expand(count, -1, -1, -1).contiguous(memory_format=torch.channels_last)
+        weight = conv.weight.detach().contiguous(memory_format=torch.channels_last)
+        batched.append((batch, weight, conv.bias.detach(), conv.padding, conv.stride, conv.dilation))
 
     def floor() -> None:
         with torch.no_grad():
@@ -71,7 +82,13 @@ def run(
                 total += (timer() - start) * count
         return total
 
+    def forward_convs() -> None:
+        with torch.no_grad():
+            for x, weight, bias, padding, stride, dilation in batched:
+                fused(x, weight, bias, padding, stride, dilation, 1, "leaky_relu", [0.1], "")
+
     items = {name: (forward, None) for name, forward in forwards.items()}
+    items["forward-convs"] = (forward_convs, None)
     items["conv-floor"] = (floor, timed_floor)
     for fn, _ in items.values():  # warm-up
         fn()
@@ -95,7 +112,7 @@ def run(
     floor_median = stats["conv-floor"]["median_s"] if stats["conv-floor"] else None
     ratios = {
         name: (stats[name]["median_s"] / floor_median if stats[name] and floor_median else None)
-        for name in forwards
+        for name in [*forwards, "forward-convs"]
     }
     return {
         "schema": "monosf-bench/runtime-interleaved/1",

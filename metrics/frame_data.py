@@ -31,6 +31,7 @@ class FrameGroundTruth:
     maps: dict[str, SparseMap]
     obj_map: np.ndarray | None  # H x W uint8/uint16, or None when the GT has no obj_map/
     file_hashes: dict[str, str] = field(default_factory=dict)
+    plan: object | None = None  # metrics.scoring_plan.ScoringPlan, filled in by scoring_plan.plan_of
 
     def foreground(self, index: np.ndarray) -> np.ndarray:
         if self.obj_map is None:
@@ -42,7 +43,7 @@ class FrameGroundTruth:
 class PredictionMap:
     """One prediction map as stored: raw uint16 PNG values and validity.
 
-    ``raw`` is H x W for disparity and H x W x 2 (u, v as stored, i.e. R and G) for flow. Decoding
+    ``raw`` is H x W for disparity and H x W x 3 for flow (the PNG's R, G, B: u, v, valid as stored). Decoding
     (``/256``, ``(x - 32768) / 64``) is exact and monotonic, so hole filling can run on raw values and
     only the pixels that are scored get converted.
     """
@@ -53,8 +54,8 @@ class PredictionMap:
 
     def decode(self, raw: np.ndarray) -> np.ndarray:
         """Raw values (any shape) -> float32 disparity px or flow px."""
-        if self.is_flow:
-            return (raw.astype(np.float32) - np.float32(kitti_png.FLOW_OFFSET)) / np.float32(
+        if self.is_flow:  # raw ... x 3 (u, v, valid) or ... x 2 (u, v)
+            return (raw[..., :2].astype(np.float32) - np.float32(kitti_png.FLOW_OFFSET)) / np.float32(
                 kitti_png.FLOW_SCALE
             )
         return raw.astype(np.float32) / np.float32(kitti_png.DISPARITY_SCALE)
@@ -94,9 +95,8 @@ def _hash(data: bytes) -> str:
 
 def read_gt_bytes(gt: GroundTruthFolder, frame_id: str) -> dict[str, bytes]:
     """The raw file contents of a frame's GT maps (keyed by map name)."""
-    names = GT_MAPS + ((OBJ_MAP,) if gt.has_obj_map else ())
     out = {}
-    for name in names:
+    for name in gt.maps:
         path = gt.path(name, frame_id)
         try:
             out[name] = path.read_bytes()
@@ -150,8 +150,8 @@ def read_prediction(source: PredictionSource, frame_id: str, shape: tuple[int, i
             raise InputError(f"{label}: cannot read prediction file") from None
         prediction.file_hashes[f"{folder}/{frame_id}_10.png"] = _hash(data)
         if folder == "flow":
-            raw = kitti_png.read_flow_raw(data, label)
-            maps = PredictionMap(np.ascontiguousarray(raw[..., 2:0:-1]), raw[..., 0] > 0, is_flow=True)
+            raw = kitti_png.read_flow_rgb(data, label)
+            maps = PredictionMap(raw, raw[..., 2] > 0, is_flow=True)
         else:
             raw = kitti_png.read_disparity_raw(data, label)
             maps = PredictionMap(raw, raw > 0, is_flow=False)
@@ -185,5 +185,5 @@ def prediction_from_arrays(
             setattr(prediction, name, PredictionMap(raw, raw > 0, is_flow=False))
     if flow is not None:
         raw = kitti_png.encode_flow(flow, name="flow")
-        prediction.flow = PredictionMap(np.ascontiguousarray(raw[..., 2:0:-1]), raw[..., 0] > 0, is_flow=True)
+        prediction.flow = PredictionMap(np.ascontiguousarray(raw[..., ::-1]), raw[..., 0] > 0, is_flow=True)
     return prediction

@@ -1,10 +1,16 @@
 """A cache of decoded ground truth, so re-scoring against the same GT only decodes the predictions.
 
-One file per frame holding the sparse GT maps (flat indices + values) and the foreground bit of each
-pixel, named by a digest of the frame's GT file hashes: a changed GT file gives a new name, so a stale
+One file per frame holding the sparse GT maps (flat indices + values), the foreground bit of each
+pixel and the frame's :class:`~metrics.scoring_plan.ScoringPlan`, named by a digest of the frame's GT file hashes: a changed GT file gives a new name, so a stale
 entry can never be served. Layout: an 8-byte little-endian header length, a JSON header naming each
 array's dtype, shape and byte offset, then the raw arrays; one read and zero-copy views to load it.
 Entries are written atomically.
+
+Finding an entry needs the GT files' content hashes; reading and hashing seven files per frame would cost
+more than loading the entry. So the cache also remembers, per frame, which content hashes went with which
+file *states* (path, size, mtime, ctime, inode, device — what ``git`` trusts for its index): while no file
+of a frame changed state, its hashes are taken from that memo; any write, copy or replace changes ctime,
+so a changed file is read and hashed again. The entry itself is still named by content hashes.
 """
 
 from __future__ import annotations
@@ -18,8 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from metrics.frame_data import FrameGroundTruth, SparseMap
+from metrics.scoring_plan import KINDS, METRIC_MAPS, MapPlan, SceneFlowPlan, ScoringPlan, plan_of
 
-FORMAT_VERSION = "2"
+FORMAT_VERSION = "3"
 
 
 def cache_key(file_hashes: dict[str, str]) -> str:
@@ -58,6 +65,35 @@ class GroundTruthCache:
         self.directory = Path(directory)
         self.directory.mkdir(parents=True, exist_ok=True)
 
+    def state_key(self, files: dict[str, Path]) -> Path | None:
+        """Where the memo for ``files`` (label -> path) in their current state lives; None if one is missing.
+
+        Take it *before* reading the files: one changed after that has a newer state than the key, so
+        it is hashed again next time rather than trusted.
+        """
+        digest = hashlib.sha256(f"monosf-gt-state/{FORMAT_VERSION}\n".encode())
+        for name, path in sorted(files.items()):
+            try:
+                st = os.stat(path)
+            except OSError:
+                return None
+            state = (st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino, st.st_dev)
+            digest.update(f"{name}\0{os.path.abspath(path)}\0{state}\n".encode())
+        return self.directory / "states" / f"{digest.hexdigest()}.json"
+
+    def known_hashes(self, key: Path | None, labels) -> dict[str, str] | None:
+        """The content hashes remembered under ``key`` (for exactly ``labels``), or None."""
+        try:
+            hashes = json.loads(key.read_bytes()) if key is not None else None
+        except (OSError, ValueError):
+            return None
+        return hashes if isinstance(hashes, dict) and sorted(hashes) == sorted(labels) else None
+
+    def remember_hashes(self, key: Path | None, file_hashes: dict[str, str]) -> None:
+        """Remember ``file_hashes`` (label -> sha256) under ``key`` from :meth:`state_key`."""
+        if key is not None:
+            _write_atomic(key, json.dumps(file_hashes, sort_keys=True).encode())
+
     def _path(self, file_hashes: dict[str, str]) -> Path:
         return self.directory / f"{cache_key(file_hashes)}.gt"
 
@@ -75,9 +111,10 @@ class GroundTruthCache:
             obj_map = None
             if "foreground" in arrays:
                 obj_map = np.unpackbits(arrays["foreground"], count=shape[0] * shape[1]).reshape(shape)
+            plan = _plan_from(arrays)
         except (OSError, ValueError, KeyError):
             return None  # missing or unreadable entry: rebuild it
-        return FrameGroundTruth(shape, maps, obj_map, dict(file_hashes))
+        return FrameGroundTruth(shape, maps, obj_map, dict(file_hashes), plan)
 
     def store(self, frame: FrameGroundTruth) -> None:
         arrays = {"shape": np.array(frame.shape, dtype=np.int64)}
@@ -86,11 +123,50 @@ class GroundTruthCache:
             arrays[f"values/{name}"] = sparse.values
         if frame.obj_map is not None:
             arrays["foreground"] = np.packbits(frame.obj_map.reshape(-1) > 0)
-        fd, tmp = tempfile.mkstemp(prefix=".entry-", suffix=".gt", dir=self.directory)
-        try:
-            with os.fdopen(fd, "wb") as handle:
-                handle.write(_pack(arrays))
-            os.replace(tmp, self._path(frame.file_hashes))
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        arrays.update(_plan_arrays(plan_of(frame)))
+        _write_atomic(self._path(frame.file_hashes), _pack(arrays))
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=".entry-", suffix=path.suffix, dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _plan_arrays(plan: ScoringPlan) -> dict[str, np.ndarray]:
+    arrays = {}
+    for (metric, kind), entry in plan.maps.items():
+        arrays[f"plan/{metric}/{kind}/foreground"] = entry.foreground
+        if entry.in_occ is not None:
+            arrays[f"plan/{metric}/{kind}/in_occ"] = entry.in_occ
+            arrays[f"plan/{metric}/{kind}/same_as_occ"] = np.array([entry.same_as_occ])
+    for kind, entry in plan.scene_flow.items():
+        arrays[f"plan/SF/{kind}/keep"] = entry.keep
+        arrays[f"plan/SF/{kind}/d2_positions"] = entry.d2_positions
+        arrays[f"plan/SF/{kind}/fl_positions"] = entry.fl_positions
+    return arrays
+
+
+def _plan_from(arrays: dict[str, np.ndarray]) -> ScoringPlan:
+    maps = {}
+    for metric in METRIC_MAPS:
+        for kind in KINDS:
+            prefix = f"plan/{metric}/{kind}/"
+            in_occ = arrays.get(prefix + "in_occ")
+            same = bool(arrays[prefix + "same_as_occ"][0]) if in_occ is not None else False
+            maps[metric, kind] = MapPlan(arrays[prefix + "foreground"], in_occ, same)
+    scene_flow = {
+        kind: SceneFlowPlan(
+            arrays[f"plan/SF/{kind}/keep"],
+            arrays[f"plan/SF/{kind}/d2_positions"],
+            arrays[f"plan/SF/{kind}/fl_positions"],
+        )
+        for kind in KINDS
+    }
+    return ScoringPlan(maps, scene_flow)

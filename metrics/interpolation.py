@@ -45,11 +45,15 @@ class BackgroundFill:
         self.valid_index = np.flatnonzero(self.valid)
 
     def at(self, values: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Filled values and validity at pixels ``(rows[i], cols[i])``.
+        """Filled values and validity at pixels ``(rows[i], cols[i])`` (see :meth:`at_flat`)."""
+        return self.at_flat(values, np.asarray(rows) * self.valid.shape[1] + np.asarray(cols))
+
+    def at_flat(self, values: np.ndarray, flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Filled values and validity at flat pixel indices ``flat`` (``row * W + col``).
 
         Args:
             values: H x W or H x W x C map (same size as the mask).
-            rows, cols: integer pixel coordinates of the query pixels.
+            flat: integer indices of the query pixels.
 
         Returns:
             (N or N x C values, N bool): the value after ``interpolateBackground`` and whether the
@@ -57,24 +61,25 @@ class BackgroundFill:
         """
         if values.shape[:2] != self.valid.shape:
             raise ValueError(f"values {values.shape} and valid {self.valid.shape} differ in size")
-        out = values[rows, cols]
+        flat_values = values.reshape(self.valid.size, -1)
+        out = flat_values[flat]
         if not self._planned:
             self._plan()
         if self.empty:
-            return out, np.zeros(rows.shape, dtype=bool)
+            return out.reshape(flat.shape + values.shape[2:]), np.zeros(flat.shape, dtype=bool)
         width = self.valid.shape[1]
+        rows = flat // width
         filled = self.row_filled[rows]
         r = self.src_row[rows[filled]]
-        c = cols[filled]
-        flat = r * width + c
+        query = flat[filled] + (r - rows[filled]) * width  # the same column in the source row
         vi = self.valid_index
-        pos = np.searchsorted(vi, flat)  # vi[pos - 1] < flat <= vi[pos]
-        is_valid = (pos < vi.size) & (vi[np.minimum(pos, vi.size - 1)] == flat)
+        pos = np.searchsorted(vi, query)  # vi[pos - 1] < query <= vi[pos]
+        is_valid = (pos < vi.size) & (vi[np.minimum(pos, vi.size - 1)] == query)
         left = vi[np.maximum(pos - 1, 0)]
         right = vi[np.minimum(pos + is_valid, vi.size - 1)]
-        has_left = (pos > 0) & (left // width == r)
-        has_right = (pos + is_valid < vi.size) & (right // width == r)
-        flat_values = values.reshape(self.valid.size, -1)
+        row_start = r * width
+        has_left = (pos > 0) & (left >= row_start)
+        has_right = (pos + is_valid < vi.size) & (right < row_start + width)
         left_value = flat_values[left]
         right_value = flat_values[right]
         fill = np.where(
@@ -82,9 +87,9 @@ class BackgroundFill:
             np.minimum(left_value, right_value),
             np.where((has_left & ~has_right)[:, None], left_value, right_value),
         )
-        fill[is_valid] = flat_values[flat[is_valid]]
-        out[filled] = fill.reshape((-1,) + values.shape[2:])
-        return out, filled
+        fill[is_valid] = flat_values[query[is_valid]]
+        out[filled] = fill
+        return out.reshape(flat.shape + values.shape[2:]), filled
 
 
 def interpolate_background(values: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

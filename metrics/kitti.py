@@ -21,6 +21,7 @@ import numpy as np
 from metrics.frame_data import FrameGroundTruth, FramePrediction, PredictionMap
 from metrics.interpolation import BackgroundFill
 from metrics.outliers import disparity_outliers, flow_outliers
+from metrics.scoring_plan import ScoringPlan, plan_of
 
 COUNT_FIELDS = (
     "err_bg", "px_bg", "err_bg_est", "px_bg_est",
@@ -80,17 +81,15 @@ def count_outliers(outlier: np.ndarray, foreground: np.ndarray, est: np.ndarray)
     )  # fmt: skip
 
 
-def _estimates_at(pred: PredictionMap, fill: BackgroundFill, index: np.ndarray, width: int):
+def _estimates_at(pred: PredictionMap, fill: BackgroundFill, index: np.ndarray):
     """(hole-filled estimate in px, originally valid) at flat pixel indices ``index``."""
-    channels = 2 if pred.is_flow else 1
     est = pred.valid.reshape(-1)[index]
-    gathered = pred.raw.reshape(-1, channels)[index]
+    gathered = pred.raw.reshape(pred.valid.size, -1)[index]
     filled_valid = est.copy()
     holes = np.flatnonzero(~est)
     if holes.size:  # only pixels the prediction lacks need the devkit's hole filling
-        rows, cols = np.divmod(index[holes], width)
-        values, ok = fill.at(pred.raw, rows, cols)
-        gathered[holes] = values.reshape(-1, channels)
+        values, ok = fill.at_flat(pred.raw, index[holes])
+        gathered[holes] = values.reshape(holes.size, -1)
         filled_valid[holes] = ok
     filled = pred.decode(gathered)
     if pred.is_flow:
@@ -101,67 +100,48 @@ def _estimates_at(pred: PredictionMap, fill: BackgroundFill, index: np.ndarray, 
     return filled, est
 
 
-def _subset_positions(superset: np.ndarray, index: np.ndarray, size: int) -> np.ndarray | None:
-    """Positions of ``index`` in ``superset`` (flat pixel indices of one image), or None if not a subset."""
-    lookup = np.full(size, -1, dtype=np.int32)
-    lookup[superset] = np.arange(superset.size, dtype=np.int32)
-    positions = lookup[index]
-    return positions if (positions >= 0).all() else None
-
-
 def score_frame(gt: FrameGroundTruth, pred: FramePrediction) -> dict[str, np.ndarray]:
     """The 12 integer counts of every benchmark the prediction allows, for one frame."""
     present = [f for f in ("disp_0", "disp_1", "flow") if getattr(pred, f) is not None]
     wanted = benchmarks_for(present)
-    counts: dict[str, np.ndarray] = {}
-    per_map: dict[tuple[str, str], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
-    width = gt.shape[1]
-    size = gt.shape[0] * width
+    plan = plan_of(gt)
+    per_map: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = {}  # (outlier, est) per GT pixel
     for metric in ("D1", "D2", "Fl"):
         if not any(b.metric == metric for b in wanted):
             continue
         prediction = getattr(pred, _PRED_OF[metric])
+        outliers = flow_outliers if prediction.is_flow else disparity_outliers
         fill = BackgroundFill(prediction.valid)
         occ = gt.maps[_GT_OF[metric].format("occ")]
-        filled_occ, est_occ = _estimates_at(prediction, fill, occ.index, width)
-        foreground_occ = gt.foreground(occ.index)
-        for kind in ("occ", "noc"):
-            sparse = gt.maps[_GT_OF[metric].format(kind)]
-            # noc pixels are normally a subset of occ ones: reuse their filled estimates.
-            positions = None if kind == "occ" else _subset_positions(occ.index, sparse.index, size)
-            if kind == "occ":
-                filled, est, foreground = filled_occ, est_occ, foreground_occ
-            elif positions is not None:
-                filled, est, foreground = filled_occ[positions], est_occ[positions], foreground_occ[positions]
-            else:
-                filled, est = _estimates_at(prediction, fill, sparse.index, width)
-                foreground = gt.foreground(sparse.index)
-            if prediction.is_flow:
-                outlier = flow_outliers(sparse.values, filled)
-            else:
-                outlier = disparity_outliers(sparse.values, filled)
-            per_map[metric, kind] = (outlier, est, sparse.index, foreground)
+        filled_occ, est_occ = _estimates_at(prediction, fill, occ.index)
+        per_map[metric, "occ"] = (outliers(occ.values, filled_occ), est_occ)
+        noc = gt.maps[_GT_OF[metric].format("noc")]
+        noc_plan = plan.maps[metric, "noc"]
+        if noc_plan.in_occ is None:  # noc pixels outside the occ map: score them on their own
+            filled, est = _estimates_at(prediction, fill, noc.index)
+            per_map[metric, "noc"] = (outliers(noc.values, filled), est)
+        elif noc_plan.same_as_occ:  # the usual KITTI case: a noc pixel's status is its occ pixel's
+            positions = noc_plan.in_occ
+            per_map[metric, "noc"] = (per_map[metric, "occ"][0][positions], est_occ[positions])
+        else:
+            positions = noc_plan.in_occ
+            per_map[metric, "noc"] = (outliers(noc.values, filled_occ[positions]), est_occ[positions])
+    counts: dict[str, np.ndarray] = {}
     for bench in wanted:
         if bench.metric == "SF":
-            counts[bench.name] = _scene_flow_counts(gt, per_map, bench.gt)
+            counts[bench.name] = _scene_flow_counts(plan, per_map, bench.gt)
         else:
-            outlier, est, _, foreground = per_map[bench.metric, bench.gt]
-            counts[bench.name] = count_outliers(outlier, foreground, est)
+            outlier, est = per_map[bench.metric, bench.gt]
+            counts[bench.name] = count_outliers(outlier, plan.maps[bench.metric, bench.gt].foreground, est)
     return counts
 
 
-def _scene_flow_counts(gt: FrameGroundTruth, per_map, gt_kind: str) -> np.ndarray:
+def _scene_flow_counts(plan: ScoringPlan, per_map, gt_kind: str) -> np.ndarray:
     """SF over D1's GT pixels that also have D2 and Fl GT; outlier if any of the three is; est = D1's."""
-    size = gt.shape[0] * gt.shape[1]
-    outlier_d1, est_d1, index_d1, foreground_d1 = per_map["D1", gt_kind]
-    keep = np.ones(index_d1.size, dtype=bool)
-    any_outlier = outlier_d1.copy()
-    for metric in ("D2", "Fl"):
-        outlier, _, index, _ = per_map[metric, gt_kind]
-        valid = np.zeros(size, dtype=bool)
-        valid[index] = True
-        is_outlier = np.zeros(size, dtype=bool)
-        is_outlier[index[outlier]] = True
-        keep &= valid[index_d1]
-        any_outlier |= is_outlier[index_d1]
-    return count_outliers(any_outlier[keep], foreground_d1[keep], est_d1[keep])
+    sf = plan.scene_flow[gt_kind]
+    outlier_d1, est_d1 = per_map["D1", gt_kind]
+    any_outlier = outlier_d1[sf.keep]
+    any_outlier |= per_map["D2", gt_kind][0][sf.d2_positions]
+    any_outlier |= per_map["Fl", gt_kind][0][sf.fl_positions]
+    foreground = plan.maps["D1", gt_kind].foreground[sf.keep]
+    return count_outliers(any_outlier, foreground, est_d1[sf.keep])

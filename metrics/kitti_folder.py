@@ -18,7 +18,7 @@ import numpy as np
 
 from metrics import devkit_files, kitti, selfmonosf_protocol
 from metrics.errors import InputError
-from metrics.frame_data import decode_ground_truth, read_gt_bytes, read_prediction
+from metrics.frame_data import FrameGroundTruth, decode_ground_truth, read_gt_bytes, read_prediction
 from metrics.gt_cache import GroundTruthCache
 from metrics.kitti_layout import GroundTruthFolder, PredictionSource, open_ground_truth
 
@@ -148,17 +148,29 @@ class _Job:
     frame_hook: Callable | None = None  # called as hook(frame_id, gt, pred) in the worker (error maps)
 
 
-def _score_one(job: _Job, frame_id: str):
+def _ground_truth(job: _Job, frame_id: str) -> FrameGroundTruth:
+    """The frame's GT: from the cache when its files are unchanged, else read, decoded (and cached)."""
+    if not job.cache_dir:
+        return decode_ground_truth(job.gt, frame_id, read_gt_bytes(job.gt, frame_id))
+    cache = GroundTruthCache(job.cache_dir)
+    files = {f"{name}/{frame_id}_10.png": job.gt.path(name, frame_id) for name in job.gt.maps}
+    key = cache.state_key(files)  # before reading, see GroundTruthCache.state_key
+    hashes = cache.known_hashes(key, files)
+    gt = cache.load(hashes) if hashes is not None else None
+    if gt is not None:
+        return gt
     contents = read_gt_bytes(job.gt, frame_id)
-    gt = None
-    cache = GroundTruthCache(job.cache_dir) if job.cache_dir else None
-    if cache is not None:
-        hashes = {f"{n}/{frame_id}_10.png": hashlib.sha256(d).hexdigest() for n, d in contents.items()}
-        gt = cache.load(hashes)
+    hashes = {f"{n}/{frame_id}_10.png": hashlib.sha256(d).hexdigest() for n, d in contents.items()}
+    gt = cache.load(hashes)
     if gt is None:
         gt = decode_ground_truth(job.gt, frame_id, contents)
-        if cache is not None:
-            cache.store(gt)
+        cache.store(gt)
+    cache.remember_hashes(key, gt.file_hashes)
+    return gt
+
+
+def _score_one(job: _Job, frame_id: str):
+    gt = _ground_truth(job, frame_id)
     pred = read_prediction(job.pred, frame_id, gt.shape)
     if job.protocol == "selfmonosf":
         counts = selfmonosf_protocol.score_frame(gt, pred)

@@ -41,12 +41,16 @@ class GroundTruthFolder:
     frame_ids: tuple[str, ...]
     has_obj_map: bool
 
+    @property
+    def maps(self) -> tuple[str, ...]:
+        """The map folders read per frame (obj_map only when present)."""
+        return GT_MAPS + ((OBJ_MAP,) if self.has_obj_map else ())
+
     def path(self, map_name: str, frame_id: str) -> Path:
         return self.root / map_name / frame_file(frame_id)
 
     def files(self, frame_ids: list[str] | tuple[str, ...]) -> list[Path]:
-        maps = GT_MAPS + ((OBJ_MAP,) if self.has_obj_map else ())
-        return [self.path(m, f) for f in frame_ids for m in maps]
+        return [self.path(m, f) for f in frame_ids for m in self.maps]
 
 
 def open_ground_truth(root: str | os.PathLike) -> GroundTruthFolder:

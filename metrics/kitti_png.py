@@ -19,6 +19,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from metrics import png_fast
 from metrics.errors import InputError
 
 PathLike = str | os.PathLike
@@ -30,28 +31,46 @@ MAX_DISPARITY = 65535 / DISPARITY_SCALE  # 255.996 px
 MAX_FLOW = (65535 - FLOW_OFFSET) / FLOW_SCALE  # 511.98 px
 
 
-def _decode(source: PathLike | bytes, name: str | None = None) -> tuple[np.ndarray, str]:
-    """Decode a PNG given as a path or as bytes (``name`` labels bytes in messages)."""
+def _decode_samples(source: PathLike | bytes, name: str | None = None) -> tuple[np.ndarray, str]:
+    """Decode a PNG given as a path or as bytes (``name`` labels bytes in messages).
+
+    Returns the samples with channels in the file's order (R, G, B), in any byte order (the fast
+    decoder of :mod:`metrics.png_fast` hands over big-endian views; convert with ``astype``).
+    """
     if isinstance(source, bytes | bytearray):
         label = name or "<bytes>"
-        data = np.frombuffer(source, dtype=np.uint8)
+        data = bytes(source)
     else:
         path = Path(source)
         label = name or str(path)
         if not path.is_file():
             raise InputError(f"{label}: file not found")
-        data = np.fromfile(path, dtype=np.uint8)
-    if data.size == 0:
+        data = path.read_bytes()
+    if not data:
         raise InputError(f"{label}: empty file")
-    image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED)
+    stored = png_fast.decode_png16_be(data)
+    if stored is not None:
+        return stored, label
+    image = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
     if image is None:
         raise InputError(f"{label}: not a readable PNG (corrupt or truncated)")
+    if image.ndim == 3:
+        image = image[..., ::-1]  # OpenCV's B, G, R (, A) back to the file's order
     return image, label
+
+
+def _decode(source: PathLike | bytes, name: str | None = None) -> tuple[np.ndarray, str]:
+    """Decode a PNG as OpenCV returns it: native byte order, colour channels as B, G, R."""
+    image, label = _decode_samples(source, name)
+    if image.ndim == 3:
+        image = image[..., ::-1]
+    native = image.dtype.newbyteorder("=")
+    return np.ascontiguousarray(image, dtype=native), label
 
 
 def _describe(image: np.ndarray) -> str:
     channels = 1 if image.ndim == 2 else image.shape[2]
-    bits = {np.dtype(np.uint8): "8-bit", np.dtype(np.uint16): "16-bit"}.get(image.dtype, str(image.dtype))
+    bits = f"{8 * image.dtype.itemsize}-bit" if image.dtype.kind == "u" else str(image.dtype)
     return f"{bits} {channels}-channel"
 
 
@@ -69,6 +88,17 @@ def read_flow_raw(source: PathLike | bytes, name: str | None = None) -> np.ndarr
     if image.dtype != np.uint16 or image.ndim != 3 or image.shape[2] != 3:
         raise InputError(f"{label}: {_describe(image)} image, expected a 16-bit 3-channel flow map")
     return image
+
+
+def read_flow_rgb(source: PathLike | bytes, name: str | None = None) -> np.ndarray:
+    """A KITTI flow PNG's samples in the file's channel order: H x W x 3 uint16, R = u, G = v, B = valid.
+
+    The same values as :func:`read_flow_raw` with the channels reversed; scorers use this order.
+    """
+    image, label = _decode_samples(source, name)
+    if image.dtype.kind != "u" or image.dtype.itemsize != 2 or image.ndim != 3 or image.shape[2] != 3:
+        raise InputError(f"{label}: {_describe(image)} image, expected a 16-bit 3-channel flow map")
+    return np.ascontiguousarray(image, dtype=np.uint16)
 
 
 def read_obj_map(source: PathLike | bytes, name: str | None = None) -> np.ndarray:

@@ -40,8 +40,7 @@ def score_frame(gt: FrameGroundTruth, pred: FramePrediction) -> dict[str, np.nda
             continue
         sparse = gt.maps[_GT[metric]]
         prediction = getattr(pred, _PRED[metric])
-        channels = 2 if prediction.is_flow else 1
-        est = prediction.decode(prediction.raw.reshape(-1, channels)[sparse.index])
+        est = prediction.decode(prediction.raw.reshape(prediction.valid.size, -1)[sparse.index])
         est[~prediction.valid.reshape(-1)[sparse.index]] = 0.0  # a missing pixel reads as 0
         if metric == "Fl":
             outlier = flow_outliers(sparse.values, est, tie_is_outlier=False, magnitude_eps=1e-8)

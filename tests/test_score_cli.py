@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import zipfile
 
@@ -297,3 +298,54 @@ def test_parallel_scoring_in_a_process_whose_torch_threads_have_run(example):
     gt, pred, tmp = example
     assert _score(gt, pred, tmp / "out", "--workers", "2") == 0
     assert (tmp / "out" / "devkit" / "stats_scene_flow_occ.txt").is_file()
+
+
+def test_gt_cache_rehashes_a_file_rewritten_with_its_old_size_and_mtime(example):
+    """The memo of file states trusts (size, mtime, ctime, inode): restoring size and mtime is not enough."""
+    gt, pred, tmp = example
+    cache = tmp / "cache"
+    assert _score(gt, pred, tmp / "before", "--gt-cache", str(cache)) == 0
+    path = gt / "disp_occ_0" / "000001_10.png"
+    before = path.stat()
+    data = bytearray(path.read_bytes())
+    raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    raw[raw > 0] = 1
+    ok, encoded = cv2.imencode(".png", raw)
+    assert ok
+    padded = encoded.tobytes()
+    assert len(padded) <= len(data)
+    # same size: zero bytes after IEND, where PNG readers stop
+    padded += bytes(len(data) - len(padded))
+    with open(path, "r+b") as handle:  # in place: same inode
+        handle.write(padded)
+    os.utime(path, ns=(before.st_atime_ns, before.st_mtime_ns))
+    after_stat = path.stat()
+    assert (after_stat.st_size, after_stat.st_mtime_ns, after_stat.st_ino) == (
+        before.st_size,
+        before.st_mtime_ns,
+        before.st_ino,
+    )
+    assert _score(gt, pred, tmp / "after", "--gt-cache", str(cache)) == 0
+    assert _score(gt, pred, tmp / "uncached") == 0
+    after = (tmp / "after" / "devkit" / "stats_disp_occ_0.txt").read_bytes()
+    assert after == (tmp / "uncached" / "devkit" / "stats_disp_occ_0.txt").read_bytes()
+    assert after != (tmp / "before" / "devkit" / "stats_disp_occ_0.txt").read_bytes()
+
+
+def test_gt_cache_remembers_hashes_per_file_state(tmp_path):
+    from metrics.gt_cache import GroundTruthCache
+
+    files = {"disp_occ_0/000000_10.png": tmp_path / "a.png", "obj_map/000000_10.png": tmp_path / "b.png"}
+    for path in files.values():
+        path.write_bytes(b"content")
+    cache = GroundTruthCache(tmp_path / "cache")
+    key = cache.state_key(files)
+    assert cache.known_hashes(key, files) is None
+    hashes = {label: f"{i:064x}" for i, label in enumerate(files)}
+    cache.remember_hashes(key, hashes)
+    assert cache.known_hashes(cache.state_key(files), files) == hashes
+    assert cache.known_hashes(cache.state_key(files), list(files)[:1]) is None  # other labels: no answer
+    (tmp_path / "b.png").write_bytes(b"changed")
+    assert cache.known_hashes(cache.state_key(files), files) is None
+    (tmp_path / "b.png").unlink()
+    assert cache.state_key(files) is None

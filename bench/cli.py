@@ -33,6 +33,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    # a process started for this one command (console script / python -m), not a caller's in-process use
+    args._own_process = argv is None
     if not hasattr(args, "_run"):
         parser.print_help()
         return 2

@@ -26,7 +26,7 @@ import numpy as np
 from metrics.frame_data import FrameGroundTruth, SparseMap
 from metrics.scoring_plan import KINDS, METRIC_MAPS, MapPlan, SceneFlowPlan, ScoringPlan, plan_of
 
-FORMAT_VERSION = "3"
+FORMAT_VERSION = "4"
 
 
 def cache_key(file_hashes: dict[str, str]) -> str:
@@ -112,18 +112,31 @@ class GroundTruthCache:
             if "foreground" in arrays:
                 obj_map = np.unpackbits(arrays["foreground"], count=shape[0] * shape[1]).reshape(shape)
             plan = _plan_from(arrays)
-        except (OSError, ValueError, KeyError):
+            for metric, pattern in METRIC_MAPS.items():  # noc maps stored as positions in their occ map
+                noc, occ = pattern.format("noc"), pattern.format("occ")
+                if noc not in maps:
+                    positions = plan.maps[metric, "noc"].in_occ
+                    maps[noc] = SparseMap(maps[occ].index[positions], maps[occ].values[positions])
+        except (OSError, ValueError, KeyError, TypeError):
             return None  # missing or unreadable entry: rebuild it
         return FrameGroundTruth(shape, maps, obj_map, dict(file_hashes), plan)
 
     def store(self, frame: FrameGroundTruth) -> None:
+        plan = plan_of(frame)
+        derived = {  # noc maps that are a subset of their occ map with the same values
+            pattern.format("noc")
+            for metric, pattern in METRIC_MAPS.items()
+            if plan.maps[metric, "noc"].same_as_occ
+        }
         arrays = {"shape": np.array(frame.shape, dtype=np.int64)}
         for name, sparse in frame.maps.items():
+            if name in derived:
+                continue
             arrays[f"index/{name}"] = sparse.index.astype(np.int32)
             arrays[f"values/{name}"] = sparse.values
         if frame.obj_map is not None:
             arrays["foreground"] = np.packbits(frame.obj_map.reshape(-1) > 0)
-        arrays.update(_plan_arrays(plan_of(frame)))
+        arrays.update(_plan_arrays(plan))
         _write_atomic(self._path(frame.file_hashes), _pack(arrays))
 
 
@@ -147,9 +160,10 @@ def _plan_arrays(plan: ScoringPlan) -> dict[str, np.ndarray]:
             arrays[f"plan/{metric}/{kind}/in_occ"] = entry.in_occ
             arrays[f"plan/{metric}/{kind}/same_as_occ"] = np.array([entry.same_as_occ])
     for kind, entry in plan.scene_flow.items():
-        arrays[f"plan/SF/{kind}/keep"] = entry.keep
-        arrays[f"plan/SF/{kind}/d2_positions"] = entry.d2_positions
-        arrays[f"plan/SF/{kind}/fl_positions"] = entry.fl_positions
+        if entry.keep is not None:  # absent: the three maps share their pixels
+            arrays[f"plan/SF/{kind}/keep"] = entry.keep
+            arrays[f"plan/SF/{kind}/d2_positions"] = entry.d2_positions
+            arrays[f"plan/SF/{kind}/fl_positions"] = entry.fl_positions
     return arrays
 
 
@@ -163,9 +177,9 @@ def _plan_from(arrays: dict[str, np.ndarray]) -> ScoringPlan:
             maps[metric, kind] = MapPlan(arrays[prefix + "foreground"], in_occ, same)
     scene_flow = {
         kind: SceneFlowPlan(
-            arrays[f"plan/SF/{kind}/keep"],
-            arrays[f"plan/SF/{kind}/d2_positions"],
-            arrays[f"plan/SF/{kind}/fl_positions"],
+            arrays.get(f"plan/SF/{kind}/keep"),
+            arrays.get(f"plan/SF/{kind}/d2_positions"),
+            arrays.get(f"plan/SF/{kind}/fl_positions"),
         )
         for kind in KINDS
     }

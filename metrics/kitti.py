@@ -140,8 +140,11 @@ def _scene_flow_counts(plan: ScoringPlan, per_map, gt_kind: str) -> np.ndarray:
     """SF over D1's GT pixels that also have D2 and Fl GT; outlier if any of the three is; est = D1's."""
     sf = plan.scene_flow[gt_kind]
     outlier_d1, est_d1 = per_map["D1", gt_kind]
+    foreground = plan.maps["D1", gt_kind].foreground
+    outlier_d2, outlier_fl = per_map["D2", gt_kind][0], per_map["Fl", gt_kind][0]
+    if sf.keep is None:  # the three maps share their pixels
+        return count_outliers(outlier_d1 | outlier_d2 | outlier_fl, foreground, est_d1)
     any_outlier = outlier_d1[sf.keep]
-    any_outlier |= per_map["D2", gt_kind][0][sf.d2_positions]
-    any_outlier |= per_map["Fl", gt_kind][0][sf.fl_positions]
-    foreground = plan.maps["D1", gt_kind].foreground[sf.keep]
-    return count_outliers(any_outlier, foreground, est_d1[sf.keep])
+    any_outlier |= outlier_d2[sf.d2_positions]
+    any_outlier |= outlier_fl[sf.fl_positions]
+    return count_outliers(any_outlier, foreground[sf.keep], est_d1[sf.keep])

@@ -193,6 +193,22 @@ def _init_worker() -> None:
     cv2.setNumThreads(1)
 
 
+def _worker_context(fork: bool):
+    """Fork (fast: no interpreter start or imports) only when the caller says it is safe; else a fork server.
+
+    A parent whose torch / OpenMP / OpenCV thread pools have run (a model or baseline predicted in the same
+    process) can deadlock forked children; a fork server starts clean.
+    """
+    methods = multiprocessing.get_all_start_methods()
+    if fork and "fork" in methods:
+        return multiprocessing.get_context("fork")
+    if "forkserver" not in methods:
+        return multiprocessing.get_context("spawn")
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload([__name__])
+    return context
+
+
 def score_folder(
     gt: GroundTruthFolder | str | os.PathLike,
     pred: PredictionSource | str | os.PathLike,
@@ -202,6 +218,7 @@ def score_folder(
     gt_cache: str | os.PathLike | None = None,
     on_frame: Callable[[str], None] | None = None,
     frame_hook: Callable | None = None,
+    fork_workers: bool = False,
 ) -> FolderScore:
     """Score ``pred`` against ``gt`` for ``frame_ids`` (default: every GT frame).
 
@@ -212,6 +229,8 @@ def score_folder(
         gt_cache: folder for decoded GT (see :mod:`metrics.gt_cache`).
         on_frame: called with each frame id as its result arrives (progress display).
         frame_hook: called in the worker with ``(frame_id, gt, pred)`` after scoring (error maps).
+        fork_workers: start workers by forking this process (saves ~0.3 s); only for a process that has
+            run no multi-threaded native code yet (``monosf score`` itself), else a fork server is used.
     """
     if protocol not in PROTOCOLS:
         raise InputError(f"unknown protocol {protocol!r} (choose from {', '.join(PROTOCOLS)})")
@@ -231,14 +250,10 @@ def score_folder(
             if on_frame:
                 on_frame(frame_id)
     else:
-        size = max(1, min(8, len(frame_ids) // (workers * 4)))
+        # small chunks at the end keep both workers busy until the last frame
+        size = max(1, min(4, len(frame_ids) // (workers * 8)))
         chunks = [frame_ids[i : i + size] for i in range(0, len(frame_ids), size)]
-        # Never fork: a parent whose OpenMP / torch / OpenCV thread pools have run (a model or baseline
-        # predicted in the same process) can deadlock forked children. A fork server starts clean.
-        method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
-        context = multiprocessing.get_context(method)
-        if method == "forkserver":
-            context.set_forkserver_preload([__name__])
+        context = _worker_context(fork_workers)
         with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_init_worker) as pool:
             for chunk_results in pool.map(_score_chunk, [job] * len(chunks), chunks):
                 for item in chunk_results:

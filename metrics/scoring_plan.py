@@ -35,9 +35,9 @@ class MapPlan:
 class SceneFlowPlan:
     """D1's pixels (of one GT kind) that also have D2 and Fl ground truth."""
 
-    keep: np.ndarray  # bool per D1 pixel
-    d2_positions: np.ndarray  # int32: where each kept pixel sits in D2's map
-    fl_positions: np.ndarray  # int32: ... and in Fl's map
+    keep: np.ndarray | None  # bool per D1 pixel; None: all of them
+    d2_positions: np.ndarray | None  # int32: where each kept pixel sits in D2's map; None: same pixels
+    fl_positions: np.ndarray | None  # int32: ... and in Fl's map (KITTI's three occ maps share pixels)
 
 
 @dataclass
@@ -71,8 +71,13 @@ def plan_for(gt: FrameGroundTruth) -> ScoringPlan:
     scene_flow = {}
     for kind in KINDS:
         d1 = gt.maps[METRIC_MAPS["D1"].format(kind)].index
-        in_d2, d2_positions = positions_in(gt.maps[METRIC_MAPS["D2"].format(kind)].index, d1, size)
-        in_fl, fl_positions = positions_in(gt.maps[METRIC_MAPS["Fl"].format(kind)].index, d1, size)
+        d2 = gt.maps[METRIC_MAPS["D2"].format(kind)].index
+        fl = gt.maps[METRIC_MAPS["Fl"].format(kind)].index
+        if np.array_equal(d1, d2) and np.array_equal(d1, fl):
+            scene_flow[kind] = SceneFlowPlan(None, None, None)
+            continue
+        in_d2, d2_positions = positions_in(d2, d1, size)
+        in_fl, fl_positions = positions_in(fl, d1, size)
         keep = in_d2 & in_fl
         scene_flow[kind] = SceneFlowPlan(keep, d2_positions[keep], fl_positions[keep])
     return ScoringPlan(maps, scene_flow)

@@ -63,7 +63,7 @@ def _at_valid(valid, outlier, est, foreground):
     return outlier[valid], foreground[valid], est[valid]
 
 
-def _frame(rng, noc_outside_occ=False, noc_values_differ=False, with_obj_map=True):
+def _frame(rng, noc_outside_occ=False, noc_values_differ=False, with_obj_map=True, maps_differ=False):
     occ = rng.random((H, W)) > 0.3
     occ[:4] = False
     noc = occ & (rng.random((H, W)) > 0.2)
@@ -72,13 +72,17 @@ def _frame(rng, noc_outside_occ=False, noc_values_differ=False, with_obj_map=Tru
     disp0 = rng.uniform(2, 60, (H, W))
     disp1 = disp0 * 0.95
     flow = rng.uniform(-40, 40, (H, W, 2))
+    # KITTI's D1, D2 and Fl maps share their pixels; with maps_differ each lacks some of the others'
+    masks = {m: (occ, noc) for m in ("D1", "D2", "Fl")}
+    if maps_differ:
+        masks = {m: (occ & (rng.random((H, W)) > 0.1), noc & (rng.random((H, W)) > 0.1)) for m in masks}
     maps = {}
-    for name, values in (("disp_{}_0", disp0), ("disp_{}_1", disp1)):
-        maps[name.format("occ")] = kitti_png.encode_disparity(values, occ)
+    for name, metric, values in (("disp_{}_0", "D1", disp0), ("disp_{}_1", "D2", disp1)):
+        maps[name.format("occ")] = kitti_png.encode_disparity(values, masks[metric][0])
         noc_values = values + 5.0 if noc_values_differ else values
-        maps[name.format("noc")] = kitti_png.encode_disparity(noc_values, noc)
-    maps["flow_occ"] = kitti_png.encode_flow(flow, occ)
-    maps["flow_noc"] = kitti_png.encode_flow(flow + (7.0 if noc_values_differ else 0.0), noc)
+        maps[name.format("noc")] = kitti_png.encode_disparity(noc_values, masks[metric][1])
+    maps["flow_occ"] = kitti_png.encode_flow(flow, masks["Fl"][0])
+    maps["flow_noc"] = kitti_png.encode_flow(flow + (7.0 if noc_values_differ else 0.0), masks["Fl"][1])
     obj = (rng.random((H, W)) > 0.7).astype(np.uint8) if with_obj_map else None
     sparse = {
         name: sparse_from_raw_flow(raw) if name.startswith("flow") else sparse_from_raw_disparity(raw)
@@ -108,8 +112,9 @@ def _frame(rng, noc_outside_occ=False, noc_values_differ=False, with_obj_map=Tru
         {"noc_values_differ": True},
         {"noc_outside_occ": True},
         {"with_obj_map": False},
+        {"maps_differ": True},
     ],
-    ids=["kitti-like", "noc-values-differ", "noc-outside-occ", "no-obj-map"],
+    ids=["kitti-like", "noc-values-differ", "noc-outside-occ", "no-obj-map", "maps-differ"],
 )
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_sparse_scorer_equals_dense_reference(case, seed):

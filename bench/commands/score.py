@@ -79,6 +79,19 @@ class ErrorMapWriter:
             error_maps.write_rgb(self.directory / "colour_flow" / name, error_maps.flow_colour(shown))
 
 
+def _safe_to_fork(args) -> bool:
+    """Whether scoring workers may be forked from this process: only a process started for this command,
+    which has run nothing multi-threaded (the runner and tests call the command in-process, after models
+    and OpenCV baselines whose thread pools would make forked children deadlock)."""
+    import threading
+
+    return (
+        bool(getattr(args, "_own_process", False))
+        and "torch" not in sys.modules
+        and threading.active_count() == 1
+    )
+
+
 def run(args) -> int:
     from bench.atomic import atomic_output_dir
     from bench.frames import parse_frame_spec
@@ -108,7 +121,7 @@ def run(args) -> int:
         bar = ProgressBar(len(frames), label="score")
         score = score_folder(
             gt, pred, frames, protocol=args.protocol, workers=args.workers, gt_cache=args.gt_cache,
-            on_frame=lambda _frame: bar.update(), frame_hook=hook,
+            on_frame=lambda _frame: bar.update(), frame_hook=hook, fork_workers=_safe_to_fork(args),
         )  # fmt: skip
         bar.close()
         sources = {"gt": str(Path(args.gt_dir).resolve()), "pred": str(Path(args.pred_dir).resolve())}

@@ -112,11 +112,13 @@ def decode_ground_truth(gt: GroundTruthFolder, frame_id: str, contents: dict[str
     reference = None
     for name in GT_MAPS:
         label = str(gt.path(name, frame_id))
+        # KITTI's GT files use libpng's adaptive filters (a few Paeth rows each), which the fast PNG path
+        # leaves to OpenCV after inflating: go to OpenCV directly. The GT cache makes this a one-off.
         if name.startswith("disp"):
-            raw = kitti_png.read_disparity_raw(contents[name], label)
+            raw = kitti_png.read_disparity_raw(contents[name], label, fast=False)
             sparse = sparse_from_raw_disparity(raw)
         else:
-            raw = kitti_png.read_flow_raw(contents[name], label)
+            raw = kitti_png.read_flow_raw(contents[name], label, fast=False)
             sparse = sparse_from_raw_flow(raw)
         if shape is None:
             shape, reference = raw.shape[:2], label

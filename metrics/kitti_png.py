@@ -31,11 +31,14 @@ MAX_DISPARITY = 65535 / DISPARITY_SCALE  # 255.996 px
 MAX_FLOW = (65535 - FLOW_OFFSET) / FLOW_SCALE  # 511.98 px
 
 
-def _decode_samples(source: PathLike | bytes, name: str | None = None) -> tuple[np.ndarray, str]:
+def _decode_samples(
+    source: PathLike | bytes, name: str | None = None, fast: bool = True
+) -> tuple[np.ndarray, str]:
     """Decode a PNG given as a path or as bytes (``name`` labels bytes in messages).
 
     Returns the samples with channels in the file's order (R, G, B), in any byte order (the fast
     decoder of :mod:`metrics.png_fast` hands over big-endian views; convert with ``astype``).
+    ``fast=False`` goes straight to OpenCV: for files known to use filters the fast path does not handle.
     """
     if isinstance(source, bytes | bytearray):
         label = name or "<bytes>"
@@ -48,7 +51,7 @@ def _decode_samples(source: PathLike | bytes, name: str | None = None) -> tuple[
         data = path.read_bytes()
     if not data:
         raise InputError(f"{label}: empty file")
-    stored = png_fast.decode_png16_be(data)
+    stored = png_fast.decode_png16_be(data) if fast else None
     if stored is not None:
         return stored, label
     image = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
@@ -59,9 +62,9 @@ def _decode_samples(source: PathLike | bytes, name: str | None = None) -> tuple[
     return image, label
 
 
-def _decode(source: PathLike | bytes, name: str | None = None) -> tuple[np.ndarray, str]:
+def _decode(source: PathLike | bytes, name: str | None = None, fast: bool = True) -> tuple[np.ndarray, str]:
     """Decode a PNG as OpenCV returns it: native byte order, colour channels as B, G, R."""
-    image, label = _decode_samples(source, name)
+    image, label = _decode_samples(source, name, fast)
     if image.ndim == 3:
         image = image[..., ::-1]
     native = image.dtype.newbyteorder("=")
@@ -74,17 +77,20 @@ def _describe(image: np.ndarray) -> str:
     return f"{bits} {channels}-channel"
 
 
-def read_disparity_raw(source: PathLike | bytes, name: str | None = None) -> np.ndarray:
-    """The uint16 values of a KITTI disparity PNG (H x W); 0 marks an invalid pixel."""
-    image, label = _decode(source, name)
+def read_disparity_raw(source: PathLike | bytes, name: str | None = None, fast: bool = True) -> np.ndarray:
+    """The uint16 values of a KITTI disparity PNG (H x W); 0 marks an invalid pixel.
+
+    ``fast=False`` skips the fast decoder (see :func:`_decode_samples`); the values are the same.
+    """
+    image, label = _decode(source, name, fast)
     if image.dtype != np.uint16 or image.ndim != 2:
         raise InputError(f"{label}: {_describe(image)} image, expected a 16-bit single-channel disparity map")
     return image
 
 
-def read_flow_raw(source: PathLike | bytes, name: str | None = None) -> np.ndarray:
+def read_flow_raw(source: PathLike | bytes, name: str | None = None, fast: bool = True) -> np.ndarray:
     """The uint16 values of a KITTI flow PNG as OpenCV returns them (H x W x 3, channels B=valid, G=v, R=u)."""
-    image, label = _decode(source, name)
+    image, label = _decode(source, name, fast)
     if image.dtype != np.uint16 or image.ndim != 3 or image.shape[2] != 3:
         raise InputError(f"{label}: {_describe(image)} image, expected a 16-bit 3-channel flow map")
     return image

@@ -28,9 +28,10 @@ SIGNATURE = b"\x89PNG\r\n\x1a\n"
 _NEUTRAL_CHUNKS = {b"tEXt", b"zTXt", b"iTXt", b"tIME", b"pHYs"}
 _CHANNELS = {0: 1, 2: 3}  # colour type -> samples per pixel
 _NONE, _SUB, _UP = 0, 1, 2
+_PROBE_ROWS = 16
 
 
-def _chunks(data: bytes):
+def iter_chunks(data: bytes):
     """(type, payload) of every chunk up to IEND; raises ValueError on a malformed or CRC-failing chunk."""
     pos = len(SIGNATURE)
     while True:
@@ -68,7 +69,7 @@ def decode_png16_be(data: bytes) -> np.ndarray | None:
         return None
     idat: list[memoryview] = []
     try:
-        for kind, payload in _chunks(data):
+        for kind, payload in iter_chunks(data):
             if kind == b"IDAT":
                 idat.append(payload)
             elif kind not in (b"IHDR", b"IEND") and kind not in _NEUTRAL_CHUNKS:
@@ -80,11 +81,19 @@ def decode_png16_be(data: bytes) -> np.ndarray | None:
     channels = _CHANNELS[colour]
     pixel_bytes = 2 * channels
     stride = width * pixel_bytes + 1
+    size = height * stride
     try:
-        inflated = _inflater.decompress(b"".join(idat), bufsize=height * stride)
+        # Inflate the first rows alone: writers with adaptive filters (libpng's default, png++, PIL) use
+        # Paeth from the first rows on, and those files go to OpenCV without paying for a full inflate.
+        inflater = _inflater.decompressobj()
+        head = inflater.decompress(b"".join(idat), min(size, _PROBE_ROWS * stride))
+        if np.frombuffer(head, dtype=np.uint8)[::stride].max(initial=0) > _UP:
+            return None
+        inflated = head + inflater.decompress(inflater.unconsumed_tail, size - len(head))
+        complete = inflater.eof and not inflater.unconsumed_tail and not inflater.unused_data
     except (zlib.error, ValueError, OSError):  # isal raises its own IsalError (an OSError)
         return None
-    if len(inflated) != height * stride:
+    if not complete or len(inflated) != size:
         return None
     rows = np.frombuffer(inflated, dtype=np.uint8).reshape(height, stride)
     filters = rows[:, 0]

@@ -11,7 +11,7 @@ import pytest
 
 from metrics import kitti_png
 from metrics.errors import InputError
-from metrics.png_fast import decode_png16_be
+from metrics.png_fast import decode_png16_be, iter_chunks
 from tests.conftest import shared_path
 
 
@@ -148,3 +148,33 @@ def test_kitti_readers_give_opencv_values_for_real_files():
             np.testing.assert_array_equal(kitti_png.read_flow_rgb(data), reference[..., ::-1])
         checked += 1
     assert checked >= 30 and fast >= 5
+
+
+def test_too_much_image_data_is_left_to_opencv(rng):
+    image = rng.integers(0, 65536, size=(3, 4), dtype=np.uint16)
+    long = png16(image, [1, 1, 1]).replace(struct.pack(">II", 4, 3), struct.pack(">II", 4, 2), 1)
+    long = long[:12] + long[12:33][:-4] + struct.pack(">I", zlib.crc32(long[12:29])) + long[33:]
+    assert struct.unpack(">II", long[16:24]) == (4, 2)  # IHDR now claims 2 rows, 3 are stored
+    assert [kind for kind, _ in iter_chunks(long)] == [b"IHDR", b"IDAT", b"IEND"]  # every CRC still right
+    assert decode_png16_be(long) is None
+
+
+def test_adaptive_filter_files_are_refused_from_their_first_rows(rng):
+    """Paeth in row 1 of 40: refused after inflating the first rows, and OpenCV decodes the file."""
+    image = rng.integers(0, 65536, size=(40, 8), dtype=np.uint16)
+    height, width = image.shape
+    stored = image.astype(">u2").tobytes()
+    body = b"".join(
+        bytes([4 if r == 1 else 0])
+        + (bytes(2 * width) if r == 1 else stored[r * 2 * width : (r + 1) * 2 * width])
+        for r in range(height)
+    )
+    header = struct.pack(">IIBBBBB", width, height, 16, 0, 0, 0, 0)
+    data = (
+        b"\x89PNG\r\n\x1a\n"
+        + _chunk(b"IHDR", header)
+        + _chunk(b"IDAT", zlib.compress(body))
+        + _chunk(b"IEND", b"")
+    )
+    assert decode_png16_be(data) is None
+    np.testing.assert_array_equal(kitti_png.read_disparity_raw(data), _opencv(data))

@@ -62,7 +62,7 @@ class BackgroundFill:
         if values.shape[:2] != self.valid.shape:
             raise ValueError(f"values {values.shape} and valid {self.valid.shape} differ in size")
         flat_values = values.reshape(self.valid.size, -1)
-        out = flat_values[flat]
+        out = np.take(flat_values, flat, axis=0)  # row gathers: np.take is ~4x faster than indexing
         if not self._planned:
             self._plan()
         if self.empty:
@@ -80,8 +80,8 @@ class BackgroundFill:
         row_start = r * width
         has_left = (pos > 0) & (left >= row_start)
         has_right = (pos + is_valid < vi.size) & (right < row_start + width)
-        left_value = flat_values[left]
-        right_value = flat_values[right]
+        left_value = np.take(flat_values, left, axis=0)
+        right_value = np.take(flat_values, right, axis=0)
         fill = np.where(
             (has_left & has_right)[:, None],
             np.minimum(left_value, right_value),

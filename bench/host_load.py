@@ -45,13 +45,17 @@ def _busy_ticks(cpus: list[int]) -> int | None:
 
 
 def _own_ticks() -> int | None:
-    """utime + stime of this process (all threads), in ticks."""
+    """utime + stime of this process (all threads) and of the children it has waited for, in ticks.
+
+    Children count as ours: a benchmark timing a subprocess (which waits for its own workers) must not
+    see that work as foreign load.
+    """
     try:
         text = Path("/proc/self/stat").read_text()
     except OSError:
         return None
     fields = text[text.rindex(")") + 2 :].split()  # the command name may contain spaces
-    return int(fields[11]) + int(fields[12])  # fields 14 and 15 of proc(5)
+    return sum(int(v) for v in fields[11:15])  # utime, stime, cutime, cstime: fields 14-17 of proc(5)
 
 
 class HostLoad:

@@ -26,7 +26,7 @@ import numpy as np
 from metrics.frame_data import FrameGroundTruth, SparseMap
 from metrics.scoring_plan import KINDS, METRIC_MAPS, MapPlan, SceneFlowPlan, ScoringPlan, plan_of
 
-FORMAT_VERSION = "4"
+FORMAT_VERSION = "5"
 
 
 def cache_key(file_hashes: dict[str, str]) -> str:
@@ -112,26 +112,14 @@ class GroundTruthCache:
             if "foreground" in arrays:
                 obj_map = np.unpackbits(arrays["foreground"], count=shape[0] * shape[1]).reshape(shape)
             plan = _plan_from(arrays)
-            for metric, pattern in METRIC_MAPS.items():  # noc maps stored as positions in their occ map
-                noc, occ = pattern.format("noc"), pattern.format("occ")
-                if noc not in maps:
-                    positions = plan.maps[metric, "noc"].in_occ
-                    maps[noc] = SparseMap(maps[occ].index[positions], maps[occ].values[positions])
         except (OSError, ValueError, KeyError, TypeError):
             return None  # missing or unreadable entry: rebuild it
         return FrameGroundTruth(shape, maps, obj_map, dict(file_hashes), plan)
 
     def store(self, frame: FrameGroundTruth) -> None:
         plan = plan_of(frame)
-        derived = {  # noc maps that are a subset of their occ map with the same values
-            pattern.format("noc")
-            for metric, pattern in METRIC_MAPS.items()
-            if plan.maps[metric, "noc"].same_as_occ
-        }
         arrays = {"shape": np.array(frame.shape, dtype=np.int64)}
         for name, sparse in frame.maps.items():
-            if name in derived:
-                continue
             arrays[f"index/{name}"] = sparse.index.astype(np.int32)
             arrays[f"values/{name}"] = sparse.values
         if frame.obj_map is not None:

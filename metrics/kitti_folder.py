@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from metrics import devkit_files, kitti, selfmonosf_protocol
+from metrics.allocator import keep_freed_memory
 from metrics.errors import InputError
 from metrics.frame_data import FrameGroundTruth, decode_ground_truth, read_gt_bytes, read_prediction
 from metrics.gt_cache import GroundTruthCache
@@ -191,6 +192,7 @@ def _init_worker() -> None:
     import cv2
 
     cv2.setNumThreads(1)
+    keep_freed_memory()  # a worker process only scores: reuse freed pages instead of faulting new ones
 
 
 def _worker_context(fork: bool):

@@ -26,7 +26,6 @@ import numpy as np
 import torch
 
 from adapters.base import Adapter, FramePair, Prediction
-from adapters.selfmonosf.allocator import keep_freed_memory
 from adapters.selfmonosf.checkpoint import CheckpointInfo, load_checkpoint
 from adapters.selfmonosf.fast_forward import FastTestTimeForward, bf16_supported
 from adapters.selfmonosf.intrinsics import resolve_intrinsics
@@ -39,6 +38,7 @@ from adapters.selfmonosf.pipeline import (
     run_test_time,
 )
 from adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD, ROBUST_MASK_THRESHOLD
+from metrics.allocator import keep_freed_memory
 from metrics.errors import InputError
 
 DEFAULT_MASK_THRESHOLD = ROBUST_MASK_THRESHOLD

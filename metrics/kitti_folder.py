@@ -17,8 +17,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from metrics import devkit_files, kitti, selfmonosf_protocol
+from metrics.allocator import keep_freed_memory
 from metrics.errors import InputError
-from metrics.frame_data import decode_ground_truth, read_gt_bytes, read_prediction
+from metrics.frame_data import FrameGroundTruth, decode_ground_truth, read_gt_bytes, read_prediction
 from metrics.gt_cache import GroundTruthCache
 from metrics.kitti_layout import GroundTruthFolder, PredictionSource, open_ground_truth
 
@@ -148,17 +149,29 @@ class _Job:
     frame_hook: Callable | None = None  # called as hook(frame_id, gt, pred) in the worker (error maps)
 
 
-def _score_one(job: _Job, frame_id: str):
+def _ground_truth(job: _Job, frame_id: str) -> FrameGroundTruth:
+    """The frame's GT: from the cache when its files are unchanged, else read, decoded (and cached)."""
+    if not job.cache_dir:
+        return decode_ground_truth(job.gt, frame_id, read_gt_bytes(job.gt, frame_id))
+    cache = GroundTruthCache(job.cache_dir)
+    files = {f"{name}/{frame_id}_10.png": job.gt.path(name, frame_id) for name in job.gt.maps}
+    key = cache.state_key(files)  # before reading, see GroundTruthCache.state_key
+    hashes = cache.known_hashes(key, files)
+    gt = cache.load(hashes) if hashes is not None else None
+    if gt is not None:
+        return gt
     contents = read_gt_bytes(job.gt, frame_id)
-    gt = None
-    cache = GroundTruthCache(job.cache_dir) if job.cache_dir else None
-    if cache is not None:
-        hashes = {f"{n}/{frame_id}_10.png": hashlib.sha256(d).hexdigest() for n, d in contents.items()}
-        gt = cache.load(hashes)
+    hashes = {f"{n}/{frame_id}_10.png": hashlib.sha256(d).hexdigest() for n, d in contents.items()}
+    gt = cache.load(hashes)
     if gt is None:
         gt = decode_ground_truth(job.gt, frame_id, contents)
-        if cache is not None:
-            cache.store(gt)
+        cache.store(gt)
+    cache.remember_hashes(key, gt.file_hashes)
+    return gt
+
+
+def _score_one(job: _Job, frame_id: str):
+    gt = _ground_truth(job, frame_id)
     pred = read_prediction(job.pred, frame_id, gt.shape)
     if job.protocol == "selfmonosf":
         counts = selfmonosf_protocol.score_frame(gt, pred)
@@ -179,6 +192,23 @@ def _init_worker() -> None:
     import cv2
 
     cv2.setNumThreads(1)
+    keep_freed_memory()  # a worker process only scores: reuse freed pages instead of faulting new ones
+
+
+def _worker_context(fork: bool):
+    """Fork (fast: no interpreter start or imports) only when the caller says it is safe; else a fork server.
+
+    A parent whose torch / OpenMP / OpenCV thread pools have run (a model or baseline predicted in the same
+    process) can deadlock forked children; a fork server starts clean.
+    """
+    methods = multiprocessing.get_all_start_methods()
+    if fork and "fork" in methods:
+        return multiprocessing.get_context("fork")
+    if "forkserver" not in methods:
+        return multiprocessing.get_context("spawn")
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload([__name__])
+    return context
 
 
 def score_folder(
@@ -190,6 +220,7 @@ def score_folder(
     gt_cache: str | os.PathLike | None = None,
     on_frame: Callable[[str], None] | None = None,
     frame_hook: Callable | None = None,
+    fork_workers: bool = False,
 ) -> FolderScore:
     """Score ``pred`` against ``gt`` for ``frame_ids`` (default: every GT frame).
 
@@ -200,6 +231,8 @@ def score_folder(
         gt_cache: folder for decoded GT (see :mod:`metrics.gt_cache`).
         on_frame: called with each frame id as its result arrives (progress display).
         frame_hook: called in the worker with ``(frame_id, gt, pred)`` after scoring (error maps).
+        fork_workers: start workers by forking this process (saves ~0.3 s); only for a process that has
+            run no multi-threaded native code yet (``monosf score`` itself), else a fork server is used.
     """
     if protocol not in PROTOCOLS:
         raise InputError(f"unknown protocol {protocol!r} (choose from {', '.join(PROTOCOLS)})")
@@ -219,14 +252,10 @@ def score_folder(
             if on_frame:
                 on_frame(frame_id)
     else:
-        size = max(1, min(8, len(frame_ids) // (workers * 4)))
+        # small chunks at the end keep both workers busy until the last frame
+        size = max(1, min(4, len(frame_ids) // (workers * 8)))
         chunks = [frame_ids[i : i + size] for i in range(0, len(frame_ids), size)]
-        # Never fork: a parent whose OpenMP / torch / OpenCV thread pools have run (a model or baseline
-        # predicted in the same process) can deadlock forked children. A fork server starts clean.
-        method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
-        context = multiprocessing.get_context(method)
-        if method == "forkserver":
-            context.set_forkserver_preload([__name__])
+        context = _worker_context(fork_workers)
         with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_init_worker) as pool:
             for chunk_results in pool.map(_score_chunk, [job] * len(chunks), chunks):
                 for item in chunk_results:

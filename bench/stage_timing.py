@@ -22,7 +22,8 @@ OTHER = "other"
 class StageTimer:
     """Exclusive wall time per stage, over every forward run while the timer is attached (a context manager)."""
 
-    def __init__(self, stages: dict[str, Iterable]):
+    def __init__(self, stages: dict[str, Iterable], clock: Callable[[], float] = time.perf_counter):
+        self._clock = clock  # seconds; replaceable so tests can drive time deterministically
         self._stages = {name: list(modules) for name, modules in stages.items()}
         for name, modules in self._stages.items():
             if name == OTHER:
@@ -35,10 +36,10 @@ class StageTimer:
         self.calls: dict[str, int] = defaultdict(int)
 
     def _enter(self, stage: str) -> None:
-        self._stack.append([stage, time.perf_counter(), 0.0])
+        self._stack.append([stage, self._clock(), 0.0])
 
     def _leave(self, stage: str) -> None:
-        end = time.perf_counter()
+        end = self._clock()
         name, start, nested = self._stack.pop()
         if name != stage:
             raise RuntimeError(f"stage hooks out of order: left {stage!r} while inside {name!r}")
@@ -68,7 +69,11 @@ class StageTimer:
 
 
 def time_stages(
-    forward: Callable[[], object], stages: dict[str, Iterable], runs: int = 3, warmup: int = 1
+    forward: Callable[[], object],
+    stages: dict[str, Iterable],
+    runs: int = 3,
+    warmup: int = 1,
+    clock: Callable[[], float] = time.perf_counter,
 ) -> dict[str, float]:
     """Mean seconds per stage per forward over ``runs`` instrumented runs, plus ``other``.
 
@@ -78,11 +83,11 @@ def time_stages(
         raise ValueError(f"runs must be >= 1, got {runs}")
     for _ in range(warmup):
         forward()
-    with StageTimer(stages) as timer:
-        start = time.perf_counter()
+    with StageTimer(stages, clock) as timer:
+        start = clock()
         for _ in range(runs):
             forward()
-        total = (time.perf_counter() - start) / runs
+        total = (clock() - start) / runs
     result = {stage: timer.seconds.get(stage, 0.0) / runs for stage in stages}
     result[OTHER] = total - sum(result.values())
     result["total"] = total

@@ -84,7 +84,9 @@ def count_outliers(outlier: np.ndarray, foreground: np.ndarray, est: np.ndarray)
 def _estimates_at(pred: PredictionMap, fill: BackgroundFill, index: np.ndarray):
     """(hole-filled estimate in px, originally valid) at flat pixel indices ``index``."""
     est = pred.valid.reshape(-1)[index]
-    gathered = np.take(pred.raw.reshape(pred.valid.size, -1), index, axis=0)  # ~4x faster than [index] for rows
+    gathered = np.take(
+        pred.raw.reshape(pred.valid.size, -1), index, axis=0
+    )  # ~4x faster than [index] for rows
     filled_valid = est.copy()
     holes = np.flatnonzero(~est)
     if holes.size:  # only pixels the prediction lacks need the devkit's hole filling

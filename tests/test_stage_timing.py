@@ -10,31 +10,43 @@ import torch
 from bench.stage_timing import StageTimer, time_stages
 
 
-class Sleep(torch.nn.Module):
-    def __init__(self, seconds: float, inner: torch.nn.Module | None = None):
+class FakeClock:
+    """A clock that only moves when a module says it spent time: exact, load-independent timings."""
+
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+class Spend(torch.nn.Module):
+    """Spends ``seconds`` on ``clock`` (then runs ``inner``, if any)."""
+
+    def __init__(self, clock: FakeClock, seconds: float, inner: torch.nn.Module | None = None):
         super().__init__()
-        self.seconds = seconds
-        self.inner = inner
+        self.clock, self.seconds, self.inner = clock, seconds, inner
 
     def forward(self, x):
-        time.sleep(self.seconds)
+        self.clock.now += self.seconds
         return self.inner(x) if self.inner is not None else x
 
 
 def test_nested_stage_time_is_credited_to_the_inner_stage_only():
-    inner = Sleep(0.02)
-    outer = Sleep(0.01, inner)
-    with StageTimer({"outer": [outer], "inner": [inner]}) as timer:
+    clock = FakeClock()
+    inner = Spend(clock, 0.02)
+    outer = Spend(clock, 0.01, inner)
+    with StageTimer({"outer": [outer], "inner": [inner]}, clock) as timer:
         outer(torch.zeros(1))
         outer(torch.zeros(1))
     assert timer.calls == {"outer": 2, "inner": 2}
-    assert timer.seconds["inner"] >= 0.04
-    # outer's own sleeps are 2 x 0.01 s; the inner 0.04 s must not be counted again
-    assert 0.02 <= timer.seconds["outer"] < 0.04
+    assert timer.seconds["inner"] == pytest.approx(0.04)
+    # outer's own time is 2 x 0.01 s; the inner 0.04 s must not be counted again
+    assert timer.seconds["outer"] == pytest.approx(0.02)
 
 
 def test_hooks_are_removed_on_exit():
-    module = Sleep(0.0)
+    module = Spend(FakeClock(), 0.0)
     with StageTimer({"s": [module]}) as timer:
         module(torch.zeros(1))
     module(torch.zeros(1))
@@ -43,20 +55,31 @@ def test_hooks_are_removed_on_exit():
 
 
 def test_time_stages_reports_other_as_the_remainder():
-    stage = Sleep(0.01)
+    clock = FakeClock()
+    stage = Spend(clock, 0.01)
 
     def forward():
         stage(torch.zeros(1))
-        time.sleep(0.005)
+        clock.now += 0.005  # time no hooked module covers
+
+    result = time_stages(forward, {"stage": [stage]}, runs=2, warmup=1, clock=clock)
+    assert result == pytest.approx({"stage": 0.01, "other": 0.005, "total": 0.015})
+
+
+def test_the_real_clock_measures_real_work():
+    stage = Spend(FakeClock(), 0.0)
+
+    def forward():
+        stage(torch.zeros(1))
+        time.sleep(0.002)
 
     result = time_stages(forward, {"stage": [stage]}, runs=2, warmup=0)
-    assert set(result) == {"stage", "other", "total"}
     assert result["stage"] + result["other"] == pytest.approx(result["total"])
-    assert result["other"] >= 0.005
+    assert result["other"] >= 0.002  # a lower bound only: load can make it longer, never shorter
 
 
 def test_reserved_and_empty_stage_names_are_rejected():
     with pytest.raises(ValueError):
-        StageTimer({"other": [Sleep(0.0)]})
+        StageTimer({"other": [Spend(FakeClock(), 0.0)]})
     with pytest.raises(ValueError):
         StageTimer({"empty": []})

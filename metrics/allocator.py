@@ -4,8 +4,8 @@ By default glibc serves allocations above a dynamic threshold (at most 32 MiB) w
 returns freed heap tops to the kernel. A model forward at 256 x 832 allocates and frees many 5-40 MB tensors,
 and scoring a frame many 0.1-8 MB arrays (decoded PNGs, cache entries), so every repetition would page-fault
 its working set back in (measured: a 38 MB concatenation costs 17-20 ms that way, 4-7 ms on reused memory;
-scoring workers spent 14 % of their time in the kernel, 4 % with this). ``M_MMAP_MAX = 0`` serves every allocation from the heap and a large
-``M_TRIM_THRESHOLD`` keeps freed memory there; the process's resident memory then stays at its peak.
+scoring workers spent 14 % of their time in the kernel, 4 % with this). ``M_MMAP_MAX = 0`` serves every
+allocation from the heap and a large ``M_TRIM_THRESHOLD`` keeps freed memory there; the process's resident memory then stays at its peak.
 
 This is process-wide. It is a no-op where glibc is not the C library.
 """

@@ -93,6 +93,16 @@ def _hash(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
+def file_label(folder: str, frame_id: str) -> str:
+    """How a frame's file is named in hashes and provenance: ``<folder>/<id>_10.png``."""
+    return f"{folder}/{frame_id}_10.png"
+
+
+def gt_file_hashes(frame_id: str, contents: dict[str, bytes]) -> dict[str, str]:
+    """sha256 of each GT file's contents (from :func:`read_gt_bytes`), keyed by :func:`file_label`."""
+    return {file_label(name, frame_id): _hash(data) for name, data in contents.items()}
+
+
 def read_gt_bytes(gt: GroundTruthFolder, frame_id: str) -> dict[str, bytes]:
     """The raw file contents of a frame's GT maps (keyed by map name)."""
     out = {}
@@ -105,8 +115,16 @@ def read_gt_bytes(gt: GroundTruthFolder, frame_id: str) -> dict[str, bytes]:
     return out
 
 
-def decode_ground_truth(gt: GroundTruthFolder, frame_id: str, contents: dict[str, bytes]) -> FrameGroundTruth:
-    """Decode and check a frame's GT maps (all maps must share one size)."""
+def decode_ground_truth(
+    gt: GroundTruthFolder,
+    frame_id: str,
+    contents: dict[str, bytes],
+    file_hashes: dict[str, str] | None = None,
+) -> FrameGroundTruth:
+    """Decode and check a frame's GT maps (all maps must share one size).
+
+    ``file_hashes``: :func:`gt_file_hashes` of ``contents`` when the caller already has them.
+    """
     maps: dict[str, SparseMap] = {}
     shape = None
     reference = None
@@ -133,7 +151,7 @@ def decode_ground_truth(gt: GroundTruthFolder, frame_id: str, contents: dict[str
             raise InputError(
                 f"{label}: size {_size(obj_map.shape)} differs from {reference} ({_size(shape)})"
             )
-    hashes = {f"{name}/{frame_id}_10.png": _hash(data) for name, data in contents.items()}
+    hashes = gt_file_hashes(frame_id, contents) if file_hashes is None else file_hashes
     return FrameGroundTruth(shape, maps, obj_map, hashes)
 
 
@@ -150,7 +168,7 @@ def read_prediction(source: PredictionSource, frame_id: str, shape: tuple[int, i
             data = source.read(folder, frame_id)
         except (OSError, KeyError):
             raise InputError(f"{label}: cannot read prediction file") from None
-        prediction.file_hashes[f"{folder}/{frame_id}_10.png"] = _hash(data)
+        prediction.file_hashes[file_label(folder, frame_id)] = _hash(data)
         if folder == "flow":
             raw = kitti_png.read_flow_rgb(data, label)
             maps = PredictionMap(raw, raw[..., 2] > 0, is_flow=True)

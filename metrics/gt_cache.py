@@ -1,8 +1,8 @@
 """A cache of decoded ground truth, so re-scoring against the same GT only decodes the predictions.
 
 One file per frame holding the sparse GT maps (flat indices + values), the foreground bit of each
-pixel and the frame's :class:`~metrics.scoring_plan.ScoringPlan`, named by a digest of the frame's GT file hashes: a changed GT file gives a new name, so a stale
-entry can never be served. Layout: an 8-byte little-endian header length, a JSON header naming each
+pixel and the frame's :class:`~metrics.scoring_plan.ScoringPlan`, named by a digest of the frame's GT
+file hashes: a changed GT file gives a new name, so a stale entry can never be served. Layout: an 8-byte little-endian header length, a JSON header naming each
 array's dtype, shape and byte offset, then the raw arrays; one read and zero-copy views to load it.
 Entries are written atomically.
 

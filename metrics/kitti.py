@@ -84,9 +84,8 @@ def count_outliers(outlier: np.ndarray, foreground: np.ndarray, est: np.ndarray)
 def _estimates_at(pred: PredictionMap, fill: BackgroundFill, index: np.ndarray):
     """(hole-filled estimate in px, originally valid) at flat pixel indices ``index``."""
     est = pred.valid.reshape(-1)[index]
-    gathered = np.take(
-        pred.raw.reshape(pred.valid.size, -1), index, axis=0
-    )  # ~4x faster than [index] for rows
+    # np.take gathers rows ~4x faster than pred.raw[index]
+    gathered = np.take(pred.raw.reshape(pred.valid.size, -1), index, axis=0)
     filled_valid = est.copy()
     holes = np.flatnonzero(~est)
     if holes.size:  # only pixels the prediction lacks need the devkit's hole filling
@@ -118,15 +117,15 @@ def score_frame(gt: FrameGroundTruth, pred: FramePrediction) -> dict[str, np.nda
         filled_occ, est_occ = _estimates_at(prediction, fill, occ.index)
         per_map[metric, "occ"] = (outliers(occ.values, filled_occ), est_occ)
         noc = gt.maps[_GT_OF[metric].format("noc")]
-        noc_plan = plan.maps[metric, "noc"]
-        if noc_plan.in_occ is None:  # noc pixels outside the occ map: score them on their own
+        positions = plan.maps[metric, "noc"].in_occ
+        if positions is None:  # noc pixels outside the occ map: score them on their own
             filled, est = _estimates_at(prediction, fill, noc.index)
             per_map[metric, "noc"] = (outliers(noc.values, filled), est)
-        elif noc_plan.same_as_occ:  # the usual KITTI case: a noc pixel's status is its occ pixel's
-            positions = noc_plan.in_occ
+        elif plan.maps[
+            metric, "noc"
+        ].same_as_occ:  # the usual KITTI case: a noc pixel's status is its occ pixel's
             per_map[metric, "noc"] = (per_map[metric, "occ"][0][positions], est_occ[positions])
         else:
-            positions = noc_plan.in_occ
             per_map[metric, "noc"] = (outliers(noc.values, filled_occ[positions]), est_occ[positions])
     counts: dict[str, np.ndarray] = {}
     for bench in wanted:

@@ -7,7 +7,6 @@ so results of frame shards merge exactly (:meth:`FolderScore.merge`).
 
 from __future__ import annotations
 
-import hashlib
 import multiprocessing
 import os
 from collections.abc import Callable, Iterable
@@ -19,7 +18,14 @@ import numpy as np
 from metrics import devkit_files, kitti, selfmonosf_protocol
 from metrics.allocator import keep_freed_memory
 from metrics.errors import InputError
-from metrics.frame_data import FrameGroundTruth, decode_ground_truth, read_gt_bytes, read_prediction
+from metrics.frame_data import (
+    FrameGroundTruth,
+    decode_ground_truth,
+    file_label,
+    gt_file_hashes,
+    read_gt_bytes,
+    read_prediction,
+)
 from metrics.gt_cache import GroundTruthCache
 from metrics.kitti_layout import GroundTruthFolder, PredictionSource, open_ground_truth
 
@@ -154,17 +160,17 @@ def _ground_truth(job: _Job, frame_id: str) -> FrameGroundTruth:
     if not job.cache_dir:
         return decode_ground_truth(job.gt, frame_id, read_gt_bytes(job.gt, frame_id))
     cache = GroundTruthCache(job.cache_dir)
-    files = {f"{name}/{frame_id}_10.png": job.gt.path(name, frame_id) for name in job.gt.maps}
+    files = {file_label(name, frame_id): job.gt.path(name, frame_id) for name in job.gt.maps}
     key = cache.state_key(files)  # before reading, see GroundTruthCache.state_key
     hashes = cache.known_hashes(key, files)
     gt = cache.load(hashes) if hashes is not None else None
     if gt is not None:
         return gt
     contents = read_gt_bytes(job.gt, frame_id)
-    hashes = {f"{n}/{frame_id}_10.png": hashlib.sha256(d).hexdigest() for n, d in contents.items()}
+    hashes = gt_file_hashes(frame_id, contents)
     gt = cache.load(hashes)
     if gt is None:
-        gt = decode_ground_truth(job.gt, frame_id, contents)
+        gt = decode_ground_truth(job.gt, frame_id, contents, hashes)
         cache.store(gt)
     cache.remember_hashes(key, gt.file_hashes)
     return gt

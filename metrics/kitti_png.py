@@ -91,8 +91,7 @@ def read_disparity_raw(source: PathLike | bytes, name: str | None = None, fast: 
 def read_flow_raw(source: PathLike | bytes, name: str | None = None, fast: bool = True) -> np.ndarray:
     """The uint16 values of a KITTI flow PNG as OpenCV returns them (H x W x 3, channels B=valid, G=v, R=u)."""
     image, label = _decode(source, name, fast)
-    if image.dtype != np.uint16 or image.ndim != 3 or image.shape[2] != 3:
-        raise InputError(f"{label}: {_describe(image)} image, expected a 16-bit 3-channel flow map")
+    _check_flow(image, label)
     return image
 
 
@@ -102,9 +101,14 @@ def read_flow_rgb(source: PathLike | bytes, name: str | None = None) -> np.ndarr
     The same values as :func:`read_flow_raw` with the channels reversed; scorers use this order.
     """
     image, label = _decode_samples(source, name)
+    _check_flow(image, label)
+    return np.ascontiguousarray(image, dtype=np.uint16)
+
+
+def _check_flow(image: np.ndarray, label: str) -> None:
+    """16-bit samples (either byte order), three channels."""
     if image.dtype.kind != "u" or image.dtype.itemsize != 2 or image.ndim != 3 or image.shape[2] != 3:
         raise InputError(f"{label}: {_describe(image)} image, expected a 16-bit 3-channel flow map")
-    return np.ascontiguousarray(image, dtype=np.uint16)
 
 
 def read_obj_map(source: PathLike | bytes, name: str | None = None) -> np.ndarray:

@@ -27,7 +27,7 @@ SIGNATURE = b"\x89PNG\r\n\x1a\n"
 # Ancillary chunks that change nothing about the decoded samples (tRNS, sBIT, gAMA ... might, in OpenCV).
 _NEUTRAL_CHUNKS = {b"tEXt", b"zTXt", b"iTXt", b"tIME", b"pHYs"}
 _CHANNELS = {0: 1, 2: 3}  # colour type -> samples per pixel
-_NONE, _SUB, _UP = 0, 1, 2
+_SUB, _UP = 1, 2  # row filter types; 0 (None) needs no undoing
 _PROBE_ROWS = 16
 
 

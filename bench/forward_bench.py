@@ -6,7 +6,10 @@ An adapter opts into forward timing by offering two methods (duck-typed, nothing
   test-time forward on the pair's network input, already prepared (for Self-Mono-SF: both passes and the
   flip post-processing at 256 x 832), so the timing excludes image decoding and resizing;
 * ``benchmark_stages() -> dict[str, list[torch.nn.Module]]`` (optional): the modules of each stage,
-  timed in a separate instrumented run by :mod:`bench.stage_timing`.
+  timed in a separate instrumented run by :mod:`bench.stage_timing`;
+* ``evaluation_forward`` (optional; then ``benchmark_forward(pair, evaluation_only=True)`` must work):
+  the cheaper forward ``predict`` runs (for Self-Mono-SF: only what the predictions are made of), timed
+  as well and reported as ``evaluation_forward_*`` beside the full forward, which stays the headline.
 
 Other adapters (e.g. the OpenCV baselines) are timed through ``adapter.predict(pair)``, which includes
 their own pre- and post-processing; their ``forward_over_floor`` is ``None``.
@@ -83,6 +86,15 @@ def benchmark_adapter(
         stages, stage_share, _ = run_quietly(
             lambda: time_stages(forward, stage_modules, runs=stage_runs, warmup=0), **quiet
         )
+    evaluation = None
+    if mode == "forward" and hasattr(adapter, "evaluation_forward"):
+        evaluation = time_function(
+            adapter.benchmark_forward(pair, evaluation_only=True),
+            runs=runs,
+            warmup=warmup,
+            clock=clock,
+            **quiet,
+        )
     ratio = stats.median_s / conv_floor_s if (mode == "forward" and conv_floor_s) else None
     paired = None
     if mode == "forward" and paired_rounds:
@@ -108,6 +120,12 @@ def benchmark_adapter(
         "rejected_samples": stats.rejected,
         "foreign_share_max": stats.foreign_share_max,
         "stages_foreign_share": stage_share,
+        "evaluation_forward_median_s": evaluation.median_s if evaluation else None,
+        "evaluation_forward_iqr_s": evaluation.iqr_s if evaluation else None,
+        "evaluation_samples_s": list(evaluation.samples_s) if evaluation else None,
+        "evaluation_forward_over_floor": (
+            evaluation.median_s / conv_floor_s if evaluation and conv_floor_s else None
+        ),
         "peak_rss_bytes": memory["peak_rss_bytes"],
         "peak_rss_method": memory["method"],
     }

@@ -73,6 +73,12 @@ def test_bench_selfmonosf_reports_forward_stages_and_floor_ratio(shared, tmp_pat
         0.5 * (report["conv_floor_before_s"] + report["conv_floor_after_s"])
     )
     assert result["forward_over_floor"] == pytest.approx(result["forward_median_s"] / report["conv_floor_s"])
+    # predict's cheaper forward is timed beside the full one, which stays the headline
+    assert len(result["evaluation_samples_s"]) == 10
+    assert result["evaluation_forward_over_floor"] == pytest.approx(
+        result["evaluation_forward_median_s"] / report["conv_floor_s"]
+    )
+    assert report["forward_median_s"] == result["forward_median_s"]
     assert len(result["paired"]["ratios"]) == 2
     stages = result["stages_s"]
     assert set(stages) == {
@@ -89,3 +95,4 @@ def test_bench_selfmonosf_reports_forward_stages_and_floor_ratio(shared, tmp_pat
     assert described["options"]["precision"] == "bf16"
     assert described["precision_used"] in ("bf16", "fp32")  # fp32 where the CPU lacks bf16
     assert described["options"]["forward_impl"] == "fast"
+    assert described["predict_forward"].startswith("evaluation-only")

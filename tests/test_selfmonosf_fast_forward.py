@@ -14,7 +14,7 @@ import torch
 
 from adapters.kitti_frames import load_pair
 from adapters.selfmonosf import geometry
-from adapters.selfmonosf.adapter import SelfMonoSFAdapter, load_network
+from adapters.selfmonosf.adapter import SelfMonoSFAdapter, load_network, prediction_from_outputs
 from adapters.selfmonosf.correlation import correlation as correlation_by_slices
 from adapters.selfmonosf.correlation_matmul import correlation_matmul, tile_width
 from adapters.selfmonosf.fast_forward import (
@@ -152,6 +152,27 @@ def test_fast_forward_equals_the_reference_forward(network, half_size_inputs, re
             assert relative_to_max(ours, reference) <= REL_TOL, f"{name}[{index}]"
 
 
+@pytest.mark.parametrize(
+    "precision",
+    [
+        "fp32",
+        pytest.param(
+            "bf16", marks=pytest.mark.skipif(not bf16_supported(), reason="this CPU has no native bf16")
+        ),
+    ],
+)
+def test_evaluation_only_forward_gives_the_same_two_arrays_bit_for_bit(network, half_size_inputs, precision):
+    # the forward direction never reads the backward direction's estimates, so dropping it changes nothing
+    fast = FastTestTimeForward(network, precision)
+    with torch.inference_mode():
+        full = fast(*half_size_inputs)
+        evaluation = fast(*half_size_inputs, evaluation_only=True)
+    assert set(evaluation) == {"flow_f_pp", "disp_l1_pp"}
+    for name, values in evaluation.items():
+        assert len(values) == 1 and values[0].shape == full[name][0].shape
+        assert torch.equal(values[0], full[name][0]), name
+
+
 def test_fast_forward_leaves_the_network_untouched(network):
     FastTestTimeForward(network)
     conv0 = network.feature_pyramid_extractor.convs[0][0][0]
@@ -211,3 +232,11 @@ def test_benchmark_forward_runs_the_prepared_pair(shared, network):
     assert outputs["disp_l1_pp"][0].shape == (1, 1, 256, 832)
     full = adapter.outputs(pair)
     np.testing.assert_array_equal(outputs["disp_l1_pp"][0].numpy(), full["disp_l1_pp_0"].numpy())
+    evaluation = adapter.benchmark_forward(pair, evaluation_only=True)()
+    assert set(evaluation) == {"flow_f_pp", "disp_l1_pp"}
+    np.testing.assert_array_equal(evaluation["flow_f_pp"][0].numpy(), full["flow_f_pp_0"].numpy())
+    # predict (evaluation-only forward) writes exactly what the full pipeline's outputs give
+    predicted = adapter.predict(pair)
+    expected = prediction_from_outputs(full)
+    for name in ("disp_0", "disp_1", "flow", "depth"):
+        np.testing.assert_array_equal(getattr(predicted, name), getattr(expected, name))

@@ -10,6 +10,9 @@ taps inside the image, up to a 0.1 % border weight) and is reproducible across t
 Torch backend arrangements (``forward_impl``): ``fast`` (default), :mod:`.fast_forward` (both passes and
 directions as one batch, channels-last, matmul correlation; optionally bf16 conv stacks), or ``reference``,
 the module-by-module port run pass by pass. Both compute the official forward and match the golden.
+``predict`` runs the fast forward's ``evaluation_only`` mode (the forward direction and the two finest
+outputs the predictions are made of: bit-identical arrays, about 0.6 x the time); :meth:`outputs` and the
+goldens run the full forward.
 ``precision=bf16`` needs a CPU with native bf16 (AVX512-BF16 / AMX-BF16); elsewhere the adapter warns and
 runs fp32, and :meth:`describe` records the precision actually used.
 """
@@ -35,6 +38,7 @@ from adapters.selfmonosf.pipeline import (
     NETWORK_WIDTH,
     network_arguments,
     prepare_inputs,
+    run_evaluation,
     run_test_time,
 )
 from adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD, ROBUST_MASK_THRESHOLD
@@ -155,14 +159,25 @@ class SelfMonoSFAdapter(Adapter):
             return self._fast(*network_inputs)
         return two_pass_forward(self._run_pass, *network_inputs)
 
-    def benchmark_forward(self, pair: FramePair):
-        """A zero-argument function running :meth:`forward` on ``pair``'s prepared network input (for ``monosf bench``)."""
+    def evaluation_forward(self, *network_inputs: torch.Tensor) -> dict[str, list[torch.Tensor]]:
+        """What :meth:`predict` runs: at least the finest ``disp_l1_pp`` and ``flow_f_pp``.
+
+        The fast forward skips the backward direction and the unused outputs; the other arrangements
+        compute the full forward (their unused outputs cost the same as in the official code)."""
+        if self._fast is not None:
+            return self._fast(*network_inputs, evaluation_only=True)
+        return self.forward(*network_inputs)
+
+    def benchmark_forward(self, pair: FramePair, evaluation_only: bool = False):
+        """A zero-argument function running :meth:`forward` (or, with ``evaluation_only``,
+        :meth:`evaluation_forward`) on ``pair``'s prepared network input (for ``monosf bench``)."""
         k, _ = resolve_intrinsics(pair.intrinsics, pair.size[1], pair.frame_id)
         arguments = network_arguments(prepare_inputs(pair.image_t, pair.image_t1, k))
+        forward = self.evaluation_forward if evaluation_only else self.forward
 
         def run() -> dict[str, list[torch.Tensor]]:
             with torch.inference_mode():
-                return self.forward(*arguments)
+                return forward(*arguments)
 
         return run
 
@@ -186,7 +201,11 @@ class SelfMonoSFAdapter(Adapter):
         return run_test_time(self.forward, pair.image_t, pair.image_t1, k)
 
     def predict(self, pair: FramePair) -> Prediction:
-        return prediction_from_outputs(self.outputs(pair))
+        k, source = resolve_intrinsics(pair.intrinsics, pair.size[1], pair.frame_id)
+        self._intrinsics_sources[source] += 1
+        return prediction_from_outputs(
+            run_evaluation(self.evaluation_forward, pair.image_t, pair.image_t1, k)
+        )
 
     def describe(self) -> dict:
         return {
@@ -202,6 +221,11 @@ class SelfMonoSFAdapter(Adapter):
                 "threads": self.threads,
                 "forward_impl": self.forward_impl,
             },
+            "predict_forward": (
+                "evaluation-only: forward direction of both passes, finest disp_l1_pp and flow_f_pp"
+                if self._fast is not None
+                else "full two-pass forward"
+            ),
             "precision_used": self.precision_used,
             "precision_note": self.precision_note,
             "bf16_policy": (

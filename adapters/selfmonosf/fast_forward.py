@@ -16,6 +16,12 @@ What differs from the reference arrangement, and why each keeps the outputs (to 
 * **The cost volume as batched matrix products** (:mod:`.correlation_matmul`), 9 BLAS calls per level.
 * **Joined heads**: each decoder's scene-flow (3 ch) and disparity (1 ch) head convolutions run as one
   4-channel convolution (each output channel only depends on its own filter).
+* **Evaluation only** (``evaluation_only=True``, what ``predict`` runs): the forward direction (t -> t+1,
+  disparity of t) never reads the backward direction's estimates (ARCHITECTURE.md section 3: the two share
+  weights, not values), and the pipeline's outputs need only ``disp_l1_pp[0]`` and ``flow_f_pp[0]``. So the
+  pyramid still sees all four images (the partners' features), but correlation, warping, decoders and the
+  context network run on samples ``[t, t mirrored]`` alone, and only those two finest outputs are
+  post-processed: half the decoder work, the same two arrays.
 * **bf16** (``precision="bf16"``, CPUs with AVX512-BF16 / AMX only): the pyramid, correlation, decoder and
   context convolution stacks run in bfloat16; the flow and disparity heads, the residual sums, the sigmoid,
   the warping geometry and grid sampling, and all post-processing stay float32.
@@ -160,11 +166,22 @@ class FlipPostProcess(nn.Module):
 
     Takes the per-level (flow, disparity) of the batch of four, coarsest first, and the output sizes
     finest first; returns the reference's dict: ``flow_f`` ... lists (normal pass) and ``<name>_pp`` lists.
+    With ``evaluation_only`` the batch is samples 0 and 1, and only the finest ``flow_f_pp`` and
+    ``disp_l1_pp`` are returned (one-element lists).
     """
 
     def forward(
-        self, estimates: list[tuple[torch.Tensor, torch.Tensor]], sizes: list[tuple[int, int]]
+        self,
+        estimates: list[tuple[torch.Tensor, torch.Tensor]],
+        sizes: list[tuple[int, int]],
+        evaluation_only: bool = False,
     ) -> dict:
+        if evaluation_only:  # the batch holds samples 0 (normal) and 1 (mirrored) of the forward direction
+            flow, disp = (resize_as(e.contiguous(), *sizes[0]) for e in estimates[-1])
+            return {
+                "flow_f_pp": [postprocess.border_blend(flow[0:1], postprocess.unflip_scene_flow(flow[1:2]))],
+                "disp_l1_pp": [postprocess.border_blend(disp[0:1], postprocess.unflip_disparity(disp[1:2]))],
+            }
         outputs: dict[str, list[torch.Tensor]] = {name: [] for name in QUANTITIES}
         outputs.update({f"{name}_pp": [] for name in QUANTITIES})
         for index, (flow, disp) in enumerate(estimates[::-1]):
@@ -183,7 +200,8 @@ class FlipPostProcess(nn.Module):
 
 
 class FastTestTimeForward(nn.Module):
-    """``forward(image_t, image_t1, k_t, k_t1, k_t_flip, k_t1_flip)`` -> the dict of ``two_pass_forward``.
+    """``forward(image_t, image_t1, k_t, k_t1, k_t_flip, k_t1_flip)`` -> the dict of ``two_pass_forward``;
+    with ``evaluation_only=True`` -> ``{"flow_f_pp": [finest], "disp_l1_pp": [finest]}``, the same two arrays.
 
     Holds its own copy of ``network``'s weights (channels-last; bf16 for the conv stacks when
     ``precision="bf16"``), so the network itself stays untouched for the reference path and ONNX export.
@@ -240,22 +258,28 @@ class FastTestTimeForward(nn.Module):
         k_t1: torch.Tensor,
         k_t_flip: torch.Tensor,
         k_t1_flip: torch.Tensor,
+        evaluation_only: bool = False,
     ) -> dict[str, list[torch.Tensor]]:
         input_size = (int(image_t.shape[2]), int(image_t.shape[3]))
         images = mirrored_batch(image_t, image_t1, self.dtype)
-        k = torch.cat([k_t, k_t_flip, k_t1, k_t1_flip])
+        k = torch.cat([k_t, k_t_flip] if evaluation_only else [k_t, k_t_flip, k_t1, k_t1_flip])
+
+        def own_and_partner(level: int) -> tuple[torch.Tensor, torch.Tensor]:
+            features = pyramid[level]
+            return (features[:2], features[2:]) if evaluation_only else (features, swap_frames(features))
+
         pyramid = self.pyramid(images)
-        x = pyramid[0]  # level 0: the raw partner features are correlated, nothing is warped
-        feature = self.decoders[0](cat_channels_last([self.cost_volume(x, swap_frames(x)), x]))
+        x, partner = own_and_partner(0)  # level 0: the raw partner features are correlated, nothing is warped
+        feature = self.decoders[0](cat_channels_last([self.cost_volume(x, partner), x]))
         flow, disp = self._heads(0, feature)
         disp = torch.sigmoid(disp) * DISP_SCALE
         estimates = [(flow, disp)]
         for level in range(1, NUM_LEVELS):
-            x = pyramid[level]
+            x, partner = own_and_partner(level)
             h, w = int(x.shape[2]), int(x.shape[3])
             flow, disp = resize_as(flow, h, w), resize_as(disp, h, w)
             feature = self.upconvs[level - 1](feature)
-            warped = self.warp(swap_frames(x), flow, disp, k, input_size)
+            warped = self.warp(partner, flow, disp, k, input_size)
             parts = [self.cost_volume(x, warped), x, feature, flow.to(self.dtype), disp.to(self.dtype)]
             feature = self.decoders[level](cat_channels_last(parts))
             residual, disp = self._heads(level, feature)
@@ -270,4 +294,4 @@ class FastTestTimeForward(nn.Module):
             estimates.append((flow, disp))
         # estimate i (finest first) is resized to the finest-first pyramid entry i, the image size first
         sizes = [input_size] + [(int(f.shape[2]), int(f.shape[3])) for f in pyramid[::-1]]
-        return self.postprocess(estimates, sizes)
+        return self.postprocess(estimates, sizes, evaluation_only)

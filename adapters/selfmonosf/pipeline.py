@@ -132,3 +132,19 @@ def run_test_time(
         )
     flat = {f"{name}_{i}": value for name, values in network.items() for i, value in enumerate(values)}
     return {**inputs, **flat, **evaluation}
+
+
+def run_evaluation(
+    forward: NetworkForward, image_t: np.ndarray, image_t1: np.ndarray, k: np.ndarray
+) -> dict[str, torch.Tensor]:
+    """The original-resolution evaluation outputs alone (what predictions are made of).
+
+    ``forward`` may return just ``disp_l1_pp`` and ``flow_f_pp`` (finest first), e.g. the fast forward's
+    ``evaluation_only`` mode."""
+    inputs = prepare_inputs(image_t, image_t1, k)
+    with torch.inference_mode():
+        network = forward(*network_arguments(inputs))
+        height, width = int(inputs["input_l1"].shape[2]), int(inputs["input_l1"].shape[3])
+        return evaluation_outputs(
+            network["disp_l1_pp"][0], network["flow_f_pp"][0], inputs["input_k_l1"], height, width
+        )

@@ -6,7 +6,8 @@
 ``monosf bench`` times one configuration at a time; when other processes come and go that compares
 measurements taken under different loads. This script interleaves everything in rounds — one test-time
 forward of each variant (fast fp32, fast bf16 where the CPU has it, the reference pass-by-pass port) and one
-convolution floor (every convolution of the forward once, times its execution count) — and keeps a sample
+convolution floor (every convolution of the forward once, times its execution count), and the fast
+variants' evaluation-only forwards (``-evaluation``, what ``predict`` runs) — and keeps a sample
 only when other processes used at most ``--max-foreign`` of our cores meanwhile
 (:class:`bench.host_load.HostLoad`). It runs until ``--budget`` seconds have passed (or every item has
 ``--samples`` clean samples) and reports the median and IQR of the clean samples and each variant's
@@ -56,10 +57,12 @@ def run(
     variants = {"fast-fp32": {}, "reference-fp32": {"forward_impl": "reference"}}
     if bf16_supported():
         variants["fast-bf16"] = {"precision": "bf16"}
-    forwards = {
-        name: SelfMonoSFAdapter(checkpoint, threads=threads, **options).benchmark_forward(pair)
-        for name, options in variants.items()
+    adapters = {
+        name: SelfMonoSFAdapter(checkpoint, threads=threads, **options) for name, options in variants.items()
     }
+    forwards = {name: adapter.benchmark_forward(pair) for name, adapter in adapters.items()}
+    for name in [name for name in variants if name.startswith("fast-")]:  # what `predict` runs
+        forwards[f"{name}-evaluation"] = adapters[name].benchmark_forward(pair, evaluation_only=True)
     convolutions = [(build_convolution(shape), shape.count) for shape in selfmonosf_convolutions()]
     fused = torch.ops.mkldnn._convolution_pointwise
     batched = []  # (input of batch `count`, channels-last weight, bias, padding, stride, dilation)

@@ -83,6 +83,10 @@ def _summary_line(result: dict) -> str:
     if result.get("forward_over_floor_paired") is not None:
         line += f" (paired {result['forward_over_floor_paired']:.3f})"
     line += f"  peak RSS {result['peak_rss_bytes'] / 2**20:.0f} MiB"
+    if result.get("evaluation_forward_median_s") is not None:
+        line += f"\n{'':<20} predict's evaluation-only forward  median {result['evaluation_forward_median_s']:.4f} s"
+        if result.get("evaluation_forward_over_floor") is not None:
+            line += f"  /floor {result['evaluation_forward_over_floor']:.3f}"
     return line
 
 
@@ -148,6 +152,8 @@ def run(args) -> int:
         if result["mode"] == "forward" and floor_s:
             result["conv_floor_s"] = floor_s
             result["forward_over_floor"] = result["forward_median_s"] / floor_s
+            if result.get("evaluation_forward_median_s") is not None:
+                result["evaluation_forward_over_floor"] = result["evaluation_forward_median_s"] / floor_s
         print(_summary_line(result))
         if result["stages_s"]:
             print("  stages: " + ", ".join(f"{k} {v:.4f} s" for k, v in result["stages_s"].items()))
@@ -187,6 +193,8 @@ def run(args) -> int:
             "forward_iqr_s",
             "forward_over_floor",
             "forward_over_floor_paired",
+            "evaluation_forward_median_s",
+            "evaluation_forward_over_floor",
             "stages_s",
             "peak_rss_bytes",
         ):

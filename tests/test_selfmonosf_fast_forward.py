@@ -13,13 +13,14 @@ import pytest
 import torch
 
 from adapters.kitti_frames import load_pair
-from adapters.selfmonosf import geometry
+from adapters.selfmonosf import geometry, postprocess
 from adapters.selfmonosf.adapter import SelfMonoSFAdapter, load_network, prediction_from_outputs
 from adapters.selfmonosf.correlation import correlation as correlation_by_slices
 from adapters.selfmonosf.correlation_matmul import correlation_matmul, tile_width
 from adapters.selfmonosf.fast_forward import (
     ConvLeakyReLU,
     FastTestTimeForward,
+    FlipPostProcess,
     bf16_supported,
     cat_channels_last,
     fuse_conv_leaky_relu,
@@ -115,6 +116,34 @@ def test_mirrored_batch_by_hand(dtype):
     assert batch[1, 2, 1].float().tolist() == [5, 4, 3]
     with pytest.raises(ValueError, match="equal"):
         mirrored_batch(image_t, image_t1[..., :2], dtype)
+
+
+def test_flip_post_process_equals_the_per_quantity_reference_bit_for_bit():
+    generator = torch.Generator().manual_seed(3)
+    sizes = [(64, 208), (32, 104)]  # output sizes, finest first
+    estimates = [  # coarsest first, as the decoders produce them; channels-last like the heads' outputs
+        (
+            (torch.randn(4, 3, h, w, generator=generator) * 50).contiguous(memory_format=torch.channels_last),
+            (torch.rand(4, 1, h, w, generator=generator) * 0.3).contiguous(memory_format=torch.channels_last),
+        )
+        for h, w in [(8, 26), (16, 52)]
+    ]
+    outputs = FlipPostProcess()(estimates, sizes)
+    for index, (flow, disp) in enumerate(estimates[::-1]):
+        flow, disp = resize_as(flow.contiguous(), *sizes[index]), resize_as(disp, *sizes[index])
+        for name, values, normal, mirrored, unflip in [
+            ("flow_f", flow, 0, 1, postprocess.unflip_scene_flow),
+            ("flow_b", flow, 2, 3, postprocess.unflip_scene_flow),
+            ("disp_l1", disp, 0, 1, postprocess.unflip_disparity),
+            ("disp_l2", disp, 2, 3, postprocess.unflip_disparity),
+        ]:
+            expected = values[normal : normal + 1]
+            blended = postprocess.border_blend(expected, unflip(values[mirrored : mirrored + 1]))
+            assert torch.equal(outputs[name][index], expected), name
+            assert torch.equal(outputs[f"{name}_pp"][index], blended), name
+    evaluation = FlipPostProcess()([(f[:2], d[:2]) for f, d in estimates], sizes, evaluation_only=True)
+    assert torch.equal(evaluation["flow_f_pp"][0], outputs["flow_f_pp"][0])
+    assert torch.equal(evaluation["disp_l1_pp"][0], outputs["disp_l1_pp"][0])
 
 
 @pytest.fixture(scope="module")

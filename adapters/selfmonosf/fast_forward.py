@@ -46,8 +46,6 @@ from adapters.selfmonosf.warping import warp_by_scene_flow
 PRECISIONS = {"fp32": torch.float32, "bf16": torch.bfloat16}
 # batch layout: 0 = t, 1 = t mirrored, 2 = t+1, 3 = t+1 mirrored; SWAP[s] = sample s's partner frame
 SWAP = (2, 3, 0, 1)
-# (quantity, sample of the normal pass, sample of the mirrored pass)
-QUANTITY_SAMPLES = (("flow_f", 0, 1), ("flow_b", 2, 3), ("disp_l1", 0, 1), ("disp_l2", 2, 3))
 
 
 def bf16_supported() -> bool:
@@ -161,6 +159,13 @@ class FeatureWarp(nn.Module):
         return warped.to(x.dtype)
 
 
+def unflip_estimates(estimates: torch.Tensor) -> torch.Tensor:
+    """Mirror B x 4 x H x W estimates (scene flow x, y, z; disparity) along the width, negating the flow's X."""
+    mirrored = torch.flip(estimates, dims=[3])
+    mirrored[:, 0].neg_()
+    return mirrored
+
+
 class FlipPostProcess(nn.Module):
     """Final upsampling of every level's estimate and the border blend of the two passes (float32).
 
@@ -168,6 +173,10 @@ class FlipPostProcess(nn.Module):
     finest first; returns the reference's dict: ``flow_f`` ... lists (normal pass) and ``<name>_pp`` lists.
     With ``evaluation_only`` the batch is samples 0 and 1, and only the finest ``flow_f_pp`` and
     ``disp_l1_pp`` are returned (one-element lists).
+
+    Per level, flow and disparity are resized as one 4-channel map and both directions are blended as one
+    batch of two: the same per-element arithmetic as the reference's per-quantity calls, in 1/4 the calls.
+    The returned tensors are views of those batches.
     """
 
     def forward(
@@ -176,27 +185,24 @@ class FlipPostProcess(nn.Module):
         sizes: list[tuple[int, int]],
         evaluation_only: bool = False,
     ) -> dict:
-        if evaluation_only:  # the batch holds samples 0 (normal) and 1 (mirrored) of the forward direction
-            flow, disp = (resize_as(e.contiguous(), *sizes[0]) for e in estimates[-1])
-            return {
-                "flow_f_pp": [postprocess.border_blend(flow[0:1], postprocess.unflip_scene_flow(flow[1:2]))],
-                "disp_l1_pp": [postprocess.border_blend(disp[0:1], postprocess.unflip_disparity(disp[1:2]))],
-            }
-        outputs: dict[str, list[torch.Tensor]] = {name: [] for name in QUANTITIES}
-        outputs.update({f"{name}_pp": [] for name in QUANTITIES})
+        if evaluation_only:
+            estimates, sizes = estimates[-1:], sizes[:1]
+        # normal-pass samples [t, t+1] (forward, backward direction), their mirrored-pass partners
+        names = (("flow_f", "disp_l1"), ("flow_b", "disp_l2"))[: 1 if evaluation_only else 2]
+        outputs: dict[str, list[torch.Tensor]] = {}
         for index, (flow, disp) in enumerate(estimates[::-1]):
-            resized = {
-                "flow": resize_as(flow.contiguous(), *sizes[index]),
-                "disp": resize_as(disp.contiguous(), *sizes[index]),
-            }
-            for name, normal_sample, mirrored_sample in QUANTITY_SAMPLES:
-                kind = "flow" if name.startswith("flow") else "disp"
-                normal = resized[kind][normal_sample : normal_sample + 1]
-                mirrored = resized[kind][mirrored_sample : mirrored_sample + 1]
-                unflip = postprocess.unflip_scene_flow if kind == "flow" else postprocess.unflip_disparity
-                outputs[name].append(normal)
-                outputs[f"{name}_pp"].append(postprocess.border_blend(normal, unflip(mirrored)))
-        return outputs
+            # NCHW: the channels-last resize kernel rounds differently from the reference's
+            both = resize_as(torch.cat([flow, disp], dim=1).contiguous(), *sizes[index])
+            normal, mirrored = both[0::2], both[1::2]
+            blended = postprocess.border_blend(normal, unflip_estimates(mirrored))
+            for row, (flow_name, disp_name) in enumerate(names):
+                for name, channels in ((flow_name, slice(0, 3)), (disp_name, slice(3, 4))):
+                    if not evaluation_only:
+                        outputs.setdefault(name, []).append(normal[row : row + 1, channels])
+                    outputs.setdefault(f"{name}_pp", []).append(blended[row : row + 1, channels])
+        if evaluation_only:
+            return outputs
+        return {name: outputs[name] for name in (*QUANTITIES, *(f"{q}_pp" for q in QUANTITIES))}
 
 
 class FastTestTimeForward(nn.Module):

@@ -7,9 +7,10 @@ An adapter opts into forward timing by offering two methods (duck-typed, nothing
   flip post-processing at 256 x 832), so the timing excludes image decoding and resizing;
 * ``benchmark_stages() -> dict[str, list[torch.nn.Module]]`` (optional): the modules of each stage,
   timed in a separate instrumented run by :mod:`bench.stage_timing`;
-* ``evaluation_forward`` (optional; then ``benchmark_forward(pair, evaluation_only=True)`` must work):
-  the cheaper forward ``predict`` runs (for Self-Mono-SF: only what the predictions are made of), timed
-  as well and reported as ``evaluation_forward_*`` beside the full forward, which stays the headline.
+* ``evaluation_forward`` (optional; then ``benchmark_forward(pair, evaluation_only=True)`` returns its
+  timing function, or ``None`` when it is the full forward): the cheaper forward ``predict`` runs (for
+  Self-Mono-SF: only what the predictions are made of), timed as well and reported as
+  ``evaluation_forward_*`` beside the full forward, which stays the headline.
 
 Other adapters (e.g. the OpenCV baselines) are timed through ``adapter.predict(pair)``, which includes
 their own pre- and post-processing; their ``forward_over_floor`` is ``None``.
@@ -88,13 +89,9 @@ def benchmark_adapter(
         )
     evaluation = None
     if mode == "forward" and hasattr(adapter, "evaluation_forward"):
-        evaluation = time_function(
-            adapter.benchmark_forward(pair, evaluation_only=True),
-            runs=runs,
-            warmup=warmup,
-            clock=clock,
-            **quiet,
-        )
+        evaluation_run = adapter.benchmark_forward(pair, evaluation_only=True)
+        if evaluation_run is not None:
+            evaluation = time_function(evaluation_run, runs=runs, warmup=warmup, clock=clock, **quiet)
     ratio = stats.median_s / conv_floor_s if (mode == "forward" and conv_floor_s) else None
     paired = None
     if mode == "forward" and paired_rounds:

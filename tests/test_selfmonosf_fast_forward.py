@@ -240,6 +240,8 @@ def test_adapter_options_for_precision_and_forward_impl(shared):
         SelfMonoSFAdapter(checkpoint, precision="fp16")
     reference = SelfMonoSFAdapter(checkpoint, forward_impl="reference")
     assert reference.describe()["options"]["forward_impl"] == "reference"
+    assert reference.describe()["predict_forward"] == "full two-pass forward"
+    assert reference.benchmark_forward(None, evaluation_only=True) is None  # nothing cheaper to time
     assert set(reference.benchmark_stages()) == {"pyramid", "decoders", "warping"}
     bf16 = SelfMonoSFAdapter(checkpoint, precision="bf16")
     described = bf16.describe()

@@ -170,7 +170,11 @@ class SelfMonoSFAdapter(Adapter):
 
     def benchmark_forward(self, pair: FramePair, evaluation_only: bool = False):
         """A zero-argument function running :meth:`forward` (or, with ``evaluation_only``,
-        :meth:`evaluation_forward`) on ``pair``'s prepared network input (for ``monosf bench``)."""
+        :meth:`evaluation_forward`) on ``pair``'s prepared network input (for ``monosf bench``).
+
+        ``None`` for ``evaluation_only`` when the evaluation forward is the full forward (no fast forward)."""
+        if evaluation_only and self._fast is None:
+            return None
         k, _ = resolve_intrinsics(pair.intrinsics, pair.size[1], pair.frame_id)
         arguments = network_arguments(prepare_inputs(pair.image_t, pair.image_t1, k))
         forward = self.evaluation_forward if evaluation_only else self.forward

@@ -61,8 +61,10 @@ def run(
         name: SelfMonoSFAdapter(checkpoint, threads=threads, **options) for name, options in variants.items()
     }
     forwards = {name: adapter.benchmark_forward(pair) for name, adapter in adapters.items()}
-    for name in [name for name in variants if name.startswith("fast-")]:  # what `predict` runs
-        forwards[f"{name}-evaluation"] = adapters[name].benchmark_forward(pair, evaluation_only=True)
+    for name, adapter in adapters.items():  # what `predict` runs, where it is cheaper than the full forward
+        evaluation = adapter.benchmark_forward(pair, evaluation_only=True)
+        if evaluation is not None:
+            forwards[f"{name}-evaluation"] = evaluation
     convolutions = [(build_convolution(shape), shape.count) for shape in selfmonosf_convolutions()]
     fused = torch.ops.mkldnn._convolution_pointwise
     batched = []  # (input of batch `count`, channels-last weight, bias, padding, stride, dilation)

@@ -178,6 +178,9 @@ def run(args) -> int:
             "pair": {"frame_id": pair.frame_id, "data": args.data, "size": list(pair.size)},
             "conv_floor": "each convolution alone as an eager fp32 NCHW nn.Conv2d, median of 7 after 2 "
             "warm-ups, times its executions, summed; measured before and after the adapters, mean used",
+            "evaluation_forward": "what predict runs where the adapter has a cheaper forward (Self-Mono-SF fast: "
+            "forward direction only, finest disp_l1_pp / flow_f_pp), same runs and warm-up; its ratio is to "
+            "the full forward's floor",
         },
         "conv_floor_s": floor_s,
         "conv_floor_before_s": floor_before.total_s if floor_before else None,

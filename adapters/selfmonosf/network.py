@@ -8,7 +8,8 @@ each estimate bilinearly upsampled x4 (align_corners=True): 256x832, 128x416, 64
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import torch
 import torch.nn.functional as F
@@ -70,59 +71,34 @@ class MonoSceneFlow(nn.Module):
     def mask_threshold(self) -> float:
         return self.warping_layer_sf.mask_threshold
 
-    def _cost(self, f1: torch.Tensor, f2_warped: torch.Tensor) -> torch.Tensor:
-        return F.leaky_relu(self.correlation_fn(f1, f2_warped), LRELU_SLOPE)
+    # The hooks of run_coarse_to_fine (variants override them).
+
+    def cost_volume(self, f1: torch.Tensor, f2: torch.Tensor) -> torch.Tensor:
+        """LeakyReLU(0.1) of the 81-channel correlation of f1 with the (warped) partner features f2."""
+        return F.leaky_relu(self.correlation_fn(f1, f2), LRELU_SLOPE)
+
+    def decode(
+        self, level, cost, x, carried, flow, disp
+    ) -> tuple[tuple[torch.Tensor, ...], torch.Tensor, torch.Tensor]:
+        """Decoder of ``level`` on [cost, x] (level 0) or [cost, x, feature, flow, disp]: ((32-ch feature,),
+        scene flow (a residual at levels > 0), disparity logit)."""
+        parts = [cost, x] if level == 0 else [cost, x, *carried, flow, disp]
+        feature, scene_flow, logit = self.flow_estimators[level](torch.cat(parts, dim=1))
+        return (feature,), scene_flow, logit
+
+    def upsample(self, level: int, carried: tuple[torch.Tensor, ...]) -> tuple[torch.Tensor, ...]:
+        """The decoder feature handed from level - 1 to ``level`` (x2 nearest + conv)."""
+        return (self.upconv_layers[level - 1](carried[0]),)
+
+    def refine(self, carried, flow, logit) -> tuple[torch.Tensor, torch.Tensor]:
+        """Context network on [feature, flow, disparity logit]: (scene-flow residual, final disparity)."""
+        return self.context_networks(torch.cat([carried[0], flow, logit], dim=1))
 
     def run_pwc(
         self, image_t: torch.Tensor, image_t1: torch.Tensor, k_t: torch.Tensor, k_t1: torch.Tensor
     ) -> dict[str, list[torch.Tensor]]:
-        """One network pass: ``flow_f``, ``flow_b``, ``disp_l1``, ``disp_l2``, five tensors each, finest first.
-
-        Scene flow is residual over levels; the disparity head replaces the previous estimate (0.3 * sigmoid
-        at levels 0-3, and at level 4 its raw logit goes to the context network, which outputs the final one).
-        """
-        input_size = (int(image_t.shape[2]), int(image_t.shape[3]))
-        pyramid_t = self.feature_pyramid_extractor(image_t)
-        pyramid_t1 = self.feature_pyramid_extractor(image_t1)
-        estimates: dict[str, list[torch.Tensor]] = {name: [] for name in QUANTITIES}
-        for level in range(NUM_LEVELS):
-            x1, x2 = pyramid_t[level], pyramid_t1[level]
-            h, w = int(x1.shape[2]), int(x1.shape[3])
-            if level == 0:
-                x1_in = torch.cat([self._cost(x1, x2), x1], dim=1)
-                x2_in = torch.cat([self._cost(x2, x1), x2], dim=1)
-                x1_out, flow_f, disp_l1 = self.flow_estimators[0](x1_in)
-                x2_out, flow_b, disp_l2 = self.flow_estimators[0](x2_in)
-            else:
-                flow_f, flow_b = resize_as(flow_f, h, w), resize_as(flow_b, h, w)
-                disp_l1, disp_l2 = resize_as(disp_l1, h, w), resize_as(disp_l2, h, w)
-                upconv = self.upconv_layers[level - 1]
-                x1_out, x2_out = upconv(x1_out), upconv(x2_out)
-                x2_warp = self.warping_layer_sf(x2, flow_f, disp_l1, k_t, input_size)
-                x1_warp = self.warping_layer_sf(x1, flow_b, disp_l2, k_t1, input_size)
-                decoder = self.flow_estimators[level]
-                x1_out, res_f, disp_l1 = decoder(
-                    torch.cat([self._cost(x1, x2_warp), x1, x1_out, flow_f, disp_l1], 1)
-                )
-                x2_out, res_b, disp_l2 = decoder(
-                    torch.cat([self._cost(x2, x1_warp), x2, x2_out, flow_b, disp_l2], 1)
-                )
-                flow_f, flow_b = flow_f + res_f, flow_b + res_b
-            if level < NUM_LEVELS - 1:
-                disp_l1 = torch.sigmoid(disp_l1) * DISP_SCALE
-                disp_l2 = torch.sigmoid(disp_l2) * DISP_SCALE
-            else:
-                ctx_f, disp_l1 = self.context_networks(torch.cat([x1_out, flow_f, disp_l1], dim=1))
-                ctx_b, disp_l2 = self.context_networks(torch.cat([x2_out, flow_b, disp_l2], dim=1))
-                flow_f, flow_b = flow_f + ctx_f, flow_b + ctx_b
-            for name, value in zip(QUANTITIES, (flow_f, flow_b, disp_l1, disp_l2), strict=True):
-                estimates[name].append(value)
-        # Finest first; estimate i is resized to the size of finest-first pyramid entry i (the image first).
-        sizes = [input_size] + [(int(f.shape[2]), int(f.shape[3])) for f in pyramid_t[::-1]]
-        return {
-            name: [resize_as(value, *sizes[i]) for i, value in enumerate(values[::-1])]
-            for name, values in estimates.items()
-        }
+        """One network pass: ``flow_f``, ``flow_b``, ``disp_l1``, ``disp_l2``, five tensors each, finest first."""
+        return run_coarse_to_fine(self, image_t, image_t1, k_t, k_t1)
 
     def forward(
         self,
@@ -135,6 +111,79 @@ class MonoSceneFlow(nn.Module):
     ) -> dict[str, list[torch.Tensor]]:
         """The official test-time forward (see :func:`two_pass_forward`) with this network's passes."""
         return two_pass_forward(self.run_pwc, image_t, image_t1, k_t, k_t1, k_t_flip, k_t1_flip)
+
+
+@dataclass
+class Direction:
+    """One direction of a pass: its frame's pyramid, the partner frame's, its K, and its running estimates."""
+
+    own: list[torch.Tensor]
+    partner: list[torch.Tensor]
+    k: torch.Tensor
+    carried: tuple[torch.Tensor, ...] = ()  # decoder features handed to the next level
+    flow: torch.Tensor | None = None
+    disp: torch.Tensor | None = None
+
+
+def run_coarse_to_fine(
+    model: nn.Module, image_t: torch.Tensor, image_t1: torch.Tensor, k_t: torch.Tensor, k_t1: torch.Tensor
+) -> dict[str, list[torch.Tensor]]:
+    """One network pass (the official ``run_pwc`` loop): ``flow_f``, ``flow_b``, ``disp_l1``, ``disp_l2``, finest first.
+
+    Directions: t -> t+1 (frame t's features and K; scene flow ``flow_f``, disparity ``disp_l1``) and
+    t+1 -> t (``flow_b``, ``disp_l2``); they share weights and never read each other's estimates. Per level
+    and direction: at levels > 0 the estimates are resized to the level, the carried decoder features
+    upsampled (``model.upsample``) and the partner's features warped by the estimates
+    (``model.warping_layer_sf``); ``model.decode`` reads the cost volume (``model.cost_volume``) with the
+    (warped) partner and returns the new carried features, the scene flow (a residual at levels > 0) and a
+    disparity logit. Disparity = 0.3 * sigmoid(logit) at levels 0-3; at the last level ``model.refine`` (the
+    context network) returns a scene-flow residual and the final disparity from the raw logit.
+    """
+    input_size = (int(image_t.shape[2]), int(image_t.shape[3]))
+    pyramid_t = model.feature_pyramid_extractor(image_t)
+    pyramid_t1 = model.feature_pyramid_extractor(image_t1)
+    forward, backward = Direction(pyramid_t, pyramid_t1, k_t), Direction(pyramid_t1, pyramid_t, k_t1)
+    estimates: dict[str, list[torch.Tensor]] = {name: [] for name in QUANTITIES}
+    for level in range(NUM_LEVELS):
+        for d in (forward, backward):
+            x, partner = d.own[level], d.partner[level]
+            if level == 0:
+                d.carried, d.flow, logit = model.decode(
+                    level, model.cost_volume(x, partner), x, (), None, None
+                )
+            else:
+                h, w = int(x.shape[2]), int(x.shape[3])
+                d.flow, d.disp = resize_as(d.flow, h, w), resize_as(d.disp, h, w)
+                carried = model.upsample(level, d.carried)
+                warped = model.warping_layer_sf(partner, d.flow, d.disp, d.k, input_size)
+                d.carried, residual, logit = model.decode(
+                    level, model.cost_volume(x, warped), x, carried, d.flow, d.disp
+                )
+                d.flow = d.flow + residual
+            if level < NUM_LEVELS - 1:
+                d.disp = torch.sigmoid(logit) * DISP_SCALE
+            else:
+                residual, d.disp = model.refine(d.carried, d.flow, logit)
+                d.flow = d.flow + residual
+        for name, value in zip(
+            QUANTITIES, (forward.flow, backward.flow, forward.disp, backward.disp), strict=True
+        ):
+            estimates[name].append(value)
+    return finest_first(estimates, pyramid_t, input_size)
+
+
+def finest_first(
+    estimates: dict[str, list[torch.Tensor]], pyramid: list[torch.Tensor], input_size: Sequence[int]
+) -> dict[str, list[torch.Tensor]]:
+    """Reverse per-level estimates (coarsest first) and resize estimate i, bilinearly with align_corners=True
+    and without value scaling, to the size of entry i of the finest-first pyramid [image, 1/2, 1/4, ...]."""
+    sizes = [(int(input_size[0]), int(input_size[1]))] + [
+        (int(f.shape[2]), int(f.shape[3])) for f in pyramid[::-1]
+    ]
+    return {
+        name: [resize_as(v, *sizes[i]) for i, v in enumerate(values[::-1])]
+        for name, values in estimates.items()
+    }
 
 
 PassFn = Callable[[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor], dict[str, list[torch.Tensor]]]

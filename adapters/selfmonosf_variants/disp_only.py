@@ -26,8 +26,7 @@ from adapters.selfmonosf.layers import (
     conv,
     conv_stack,
 )
-from adapters.selfmonosf.network import DECODER_FEATURE, NUM_LEVELS, resize_as, two_pass_forward
-from adapters.selfmonosf_variants.pwc_common import finest_first
+from adapters.selfmonosf.network import DECODER_FEATURE, NUM_LEVELS, finest_first, resize_as, two_pass_forward
 
 
 class DisparityDecoder(nn.Module):

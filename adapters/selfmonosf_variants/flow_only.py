@@ -23,10 +23,16 @@ from adapters.selfmonosf.layers import (
     conv,
     conv_stack,
 )
-from adapters.selfmonosf.network import CORRELATION_CHANNELS, DECODER_FEATURE, NUM_LEVELS, resize_as
+from adapters.selfmonosf.network import (
+    CORRELATION_CHANNELS,
+    DECODER_FEATURE,
+    NUM_LEVELS,
+    finest_first,
+    resize_as,
+)
 from adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD
 from adapters.selfmonosf_variants.flow_warping import FlowWarp
-from adapters.selfmonosf_variants.pwc_common import cost_volume, finest_first
+from adapters.selfmonosf_variants.pwc_common import cost_volume
 
 
 class OpticalFlowDecoder(nn.Module):

@@ -19,16 +19,10 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from adapters.selfmonosf.layers import DISP_SCALE, PYRAMID_CHANNELS, FeaturePyramid, UpConv, conv, conv_stack
-from adapters.selfmonosf.network import (
-    CORRELATION_CHANNELS,
-    NUM_LEVELS,
-    QUANTITIES,
-    resize_as,
-    two_pass_forward,
-)
+from adapters.selfmonosf.layers import PYRAMID_CHANNELS, FeaturePyramid, UpConv, conv, conv_stack
+from adapters.selfmonosf.network import CORRELATION_CHANNELS, NUM_LEVELS, run_coarse_to_fine, two_pass_forward
 from adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD, SceneFlowWarp
-from adapters.selfmonosf_variants.pwc_common import cost_volume, finest_first
+from adapters.selfmonosf_variants.pwc_common import cost_volume
 from adapters.selfmonosf_variants.split_context import SeparateContextNetworks
 
 # k -> (shared trunk channels, per-branch channels)
@@ -98,48 +92,33 @@ class MonoSceneFlowSplitLast(nn.Module):
     def mask_threshold(self) -> float:
         return self.warping_layer_sf.mask_threshold
 
+    # The hooks of run_coarse_to_fine; carried = (scene-flow branch feature, disparity branch feature).
+
+    def cost_volume(self, f1: torch.Tensor, f2: torch.Tensor) -> torch.Tensor:
+        return cost_volume(f1, f2)
+
+    def decode(self, level, cost, x, carried, flow, disp):
+        """Decoder on [cost, x] (level 0) or [cost, x, sf feature, sf, disp feature, disp]."""
+        if level == 0:
+            parts = [cost, x]
+        else:
+            sf_feature, dp_feature = carried
+            parts = [cost, x, sf_feature, flow, dp_feature, disp]
+        sf_feature, scene_flow, dp_feature, logit = self.sf_estimators[level](torch.cat(parts, dim=1))
+        return (sf_feature, dp_feature), scene_flow, logit
+
+    def upsample(self, level, carried):
+        sf_feature, dp_feature = carried
+        return self.upconv_layers_sf[level - 1](sf_feature), self.upconv_layers_dp[level - 1](dp_feature)
+
+    def refine(self, carried, flow, logit):
+        """[sf feature, flow] -> scene-flow residual; [disp feature, disparity logit] -> sigmoid (no x0.3)."""
+        sf_feature, dp_feature = carried
+        return self.context_networks(torch.cat([sf_feature, flow], 1), torch.cat([dp_feature, logit], 1))
+
     def run_pwc(self, image_t, image_t1, k_t, k_t1) -> dict[str, list[torch.Tensor]]:
         """One pass: ``flow_f``, ``flow_b``, ``disp_l1``, ``disp_l2``, five scales each, finest first."""
-        input_size = (int(image_t.shape[2]), int(image_t.shape[3]))
-        pyramid_t = self.feature_pyramid_extractor(image_t)
-        pyramid_t1 = self.feature_pyramid_extractor(image_t1)
-        estimates: dict[str, list[torch.Tensor]] = {name: [] for name in QUANTITIES}
-        for level in range(NUM_LEVELS):
-            x1, x2 = pyramid_t[level], pyramid_t1[level]
-            h, w = int(x1.shape[2]), int(x1.shape[3])
-            decoder = self.sf_estimators[level]
-            if level == 0:
-                sf_f_out, sf_f, dp_f_out, dp_f = decoder(torch.cat([cost_volume(x1, x2), x1], dim=1))
-                sf_b_out, sf_b, dp_b_out, dp_b = decoder(torch.cat([cost_volume(x2, x1), x2], dim=1))
-            else:
-                sf_f, sf_b = resize_as(sf_f, h, w), resize_as(sf_b, h, w)
-                dp_f, dp_b = resize_as(dp_f, h, w), resize_as(dp_b, h, w)
-                up_sf, up_dp = self.upconv_layers_sf[level - 1], self.upconv_layers_dp[level - 1]
-                sf_f_out, sf_b_out = up_sf(sf_f_out), up_sf(sf_b_out)
-                dp_f_out, dp_b_out = up_dp(dp_f_out), up_dp(dp_b_out)
-                x2_warp = self.warping_layer_sf(x2, sf_f, dp_f, k_t, input_size)
-                x1_warp = self.warping_layer_sf(x1, sf_b, dp_b, k_t1, input_size)
-                sf_f_out, res_f, dp_f_out, dp_f = decoder(
-                    torch.cat([cost_volume(x1, x2_warp), x1, sf_f_out, sf_f, dp_f_out, dp_f], dim=1)
-                )
-                sf_b_out, res_b, dp_b_out, dp_b = decoder(
-                    torch.cat([cost_volume(x2, x1_warp), x2, sf_b_out, sf_b, dp_b_out, dp_b], dim=1)
-                )
-                sf_f, sf_b = sf_f + res_f, sf_b + res_b
-            if level < NUM_LEVELS - 1:
-                dp_f = torch.sigmoid(dp_f) * DISP_SCALE
-                dp_b = torch.sigmoid(dp_b) * DISP_SCALE
-            else:
-                ctx_f, dp_f = self.context_networks(
-                    torch.cat([sf_f_out, sf_f], 1), torch.cat([dp_f_out, dp_f], 1)
-                )
-                ctx_b, dp_b = self.context_networks(
-                    torch.cat([sf_b_out, sf_b], 1), torch.cat([dp_b_out, dp_b], 1)
-                )
-                sf_f, sf_b = sf_f + ctx_f, sf_b + ctx_b
-            for name, value in zip(QUANTITIES, (sf_f, sf_b, dp_f, dp_b), strict=True):
-                estimates[name].append(value)
-        return finest_first(estimates, pyramid_t, input_size)
+        return run_coarse_to_fine(self, image_t, image_t1, k_t, k_t1)
 
     def forward(self, image_t, image_t1, k_t, k_t1, k_t_flip, k_t1_flip) -> dict[str, list[torch.Tensor]]:
         """Normal pass, mirrored pass and border blend (the official test-time forward)."""

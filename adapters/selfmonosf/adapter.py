@@ -198,15 +198,18 @@ class SelfMonoSFAdapter(Adapter):
             "warping": [network.warping_layer_sf],
         }
 
+    def _frame_intrinsics(self, pair: FramePair) -> np.ndarray:
+        """The pair's K (its calibration, else the width lookup), counting where it came from."""
+        k, source = resolve_intrinsics(pair.intrinsics, pair.size[1], pair.frame_id)
+        self._intrinsics_sources[source] += 1
+        return k
+
     def outputs(self, pair: FramePair) -> dict[str, torch.Tensor]:
         """Every array of the official pipeline for ``pair`` (input dict, network lists, evaluation outputs)."""
-        k, source = resolve_intrinsics(pair.intrinsics, pair.size[1], pair.frame_id)
-        self._intrinsics_sources[source] += 1
-        return run_test_time(self.forward, pair.image_t, pair.image_t1, k)
+        return run_test_time(self.forward, pair.image_t, pair.image_t1, self._frame_intrinsics(pair))
 
     def predict(self, pair: FramePair) -> Prediction:
-        k, source = resolve_intrinsics(pair.intrinsics, pair.size[1], pair.frame_id)
-        self._intrinsics_sources[source] += 1
+        k = self._frame_intrinsics(pair)
         return prediction_from_outputs(
             run_evaluation(self.evaluation_forward, pair.image_t, pair.image_t1, k)
         )

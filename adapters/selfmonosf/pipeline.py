@@ -118,18 +118,26 @@ def evaluation_outputs(
     }
 
 
-def run_test_time(
-    forward: NetworkForward, image_t: np.ndarray, image_t1: np.ndarray, k: np.ndarray
-) -> dict[str, torch.Tensor]:
-    """The whole pipeline. Returns the input dict, every network output list flattened as ``<name>_<index>``
-    (e.g. ``disp_l1_pp_0``) and the evaluation outputs, all as tensors."""
-    inputs = prepare_inputs(image_t, image_t1, k)
+def _network_and_evaluation(
+    forward: NetworkForward, inputs: dict[str, torch.Tensor]
+) -> tuple[dict[str, list[torch.Tensor]], dict[str, torch.Tensor]]:
+    """The network's output lists for ``inputs`` and the evaluation outputs made from them."""
     with torch.inference_mode():
         network = forward(*network_arguments(inputs))
         height, width = int(inputs["input_l1"].shape[2]), int(inputs["input_l1"].shape[3])
         evaluation = evaluation_outputs(
             network["disp_l1_pp"][0], network["flow_f_pp"][0], inputs["input_k_l1"], height, width
         )
+    return network, evaluation
+
+
+def run_test_time(
+    forward: NetworkForward, image_t: np.ndarray, image_t1: np.ndarray, k: np.ndarray
+) -> dict[str, torch.Tensor]:
+    """The whole pipeline. Returns the input dict, every network output list flattened as ``<name>_<index>``
+    (e.g. ``disp_l1_pp_0``) and the evaluation outputs, all as tensors."""
+    inputs = prepare_inputs(image_t, image_t1, k)
+    network, evaluation = _network_and_evaluation(forward, inputs)
     flat = {f"{name}_{i}": value for name, values in network.items() for i, value in enumerate(values)}
     return {**inputs, **flat, **evaluation}
 
@@ -141,10 +149,4 @@ def run_evaluation(
 
     ``forward`` may return just ``disp_l1_pp`` and ``flow_f_pp`` (finest first), e.g. the fast forward's
     ``evaluation_only`` mode."""
-    inputs = prepare_inputs(image_t, image_t1, k)
-    with torch.inference_mode():
-        network = forward(*network_arguments(inputs))
-        height, width = int(inputs["input_l1"].shape[2]), int(inputs["input_l1"].shape[3])
-        return evaluation_outputs(
-            network["disp_l1_pp"][0], network["flow_f_pp"][0], inputs["input_k_l1"], height, width
-        )
+    return _network_and_evaluation(forward, prepare_inputs(image_t, image_t1, k))[1]

@@ -9,12 +9,12 @@ but not judged.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+from bench.json_input import read_json
 from metrics.directions import direction, worse_by
 from metrics.errors import InputError
 
@@ -105,12 +105,7 @@ def load_metrics(path: str | Path) -> dict:
     path = Path(path)
     if path.is_dir():
         path = path / "metrics.json"
-    try:
-        document = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as error:
-        raise InputError(f"{path}: cannot read ({error.strerror or error.__class__.__name__})") from None
-    except ValueError as error:
-        raise InputError(f"{path}: not valid JSON ({error})") from None
+    document = read_json(path)
     if not isinstance(document, dict) or not isinstance(document.get("metrics"), dict):
         raise InputError(f"{path}: no 'metrics' object (expected a monosf-bench result JSON)")
     for name, value in document["metrics"].items():

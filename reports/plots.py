@@ -15,7 +15,6 @@ never imported, so no display is needed and no global figure state is kept.
 
 from __future__ import annotations
 
-import json
 import os
 import re
 from dataclasses import dataclass
@@ -26,6 +25,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from bench.json_input import read_json
 from bench.score_outputs import load_result
 from metrics import kitti_png
 from metrics.errors import InputError
@@ -336,12 +336,7 @@ def runtime_entries_from_bench(path: str | os.PathLike) -> list[RuntimeEntry]:
     """The adapters of a ``monosf bench --json`` file (schema ``monosf-bench/runtime/1``): median and IQR
     of the timed forward runs."""
     path = Path(path)
-    try:
-        document = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as error:
-        raise InputError(f"{path}: cannot read ({error.strerror or error.__class__.__name__})") from None
-    except ValueError as error:
-        raise InputError(f"{path}: not valid JSON ({error})") from None
+    document = read_json(path)
     if not isinstance(document, dict) or document.get("kind") != "runtime" or "results" not in document:
         raise InputError(f"{path}: not a `monosf bench` result (kind 'runtime' with 'results')")
     threads = (document.get("protocol") or {}).get("threads")

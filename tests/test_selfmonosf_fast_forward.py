@@ -18,14 +18,15 @@ from adapters.selfmonosf.adapter import SelfMonoSFAdapter, load_network, predict
 from adapters.selfmonosf.correlation import correlation as correlation_by_slices
 from adapters.selfmonosf.correlation_matmul import correlation_matmul, tile_width
 from adapters.selfmonosf.fast_forward import (
+    SWAP,
     ConvLeakyReLU,
     FastTestTimeForward,
     FlipPostProcess,
     bf16_supported,
     cat_channels_last,
     fuse_conv_leaky_relu,
+    inverse_permutation,
     mirrored_batch,
-    swap_frames,
 )
 from adapters.selfmonosf.layers import conv
 from adapters.selfmonosf.network import resize_as
@@ -97,13 +98,34 @@ def test_fused_conv_leaky_relu_is_bit_identical_to_conv_then_leaky_relu():
         assert torch.equal(fused(x), expected)
 
 
-def test_channels_last_concatenation_and_frame_swap():
+def test_channels_last_concatenation_converts_each_part_once():
     parts = [torch.randn(2, c, 3, 4) for c in (5, 1, 3)]
     joined = cat_channels_last([parts[0].contiguous(memory_format=torch.channels_last), parts[1], parts[2]])
     assert joined.is_contiguous(memory_format=torch.channels_last)
     assert torch.equal(joined, torch.cat(parts, dim=1))
-    batch = torch.arange(4.0).view(4, 1, 1, 1)
-    assert swap_frames(batch).flatten().tolist() == [2.0, 3.0, 0.0, 1.0]  # t <-> t+1, per pass
+    mixed = cat_channels_last([parts[0].bfloat16(), parts[1], parts[2]], torch.bfloat16)
+    assert mixed.dtype == torch.bfloat16 and mixed.is_contiguous(memory_format=torch.channels_last)
+    assert torch.equal(mixed, torch.cat(parts, dim=1).bfloat16())
+
+
+def test_swap_is_its_own_inverse_and_inverse_permutation_by_hand():
+    assert inverse_permutation(SWAP) == SWAP  # t <-> t+1 within each pass
+    assert inverse_permutation((1, 2, 0)) == (2, 0, 1)
+
+
+def test_correlation_reorders_and_converts_the_partner_in_its_padding_copy():
+    generator = torch.Generator().manual_seed(5)
+    f1 = torch.randn(4, 6, 5, 13, generator=generator)
+    f2 = torch.randn(4, 6, 5, 13, generator=generator)
+    swapped = f2[list(SWAP)]
+    assert torch.equal(correlation_matmul(f1, f2, f2_order=SWAP), correlation_matmul(f1, swapped))
+    halves = correlation_matmul(f1[:2], f2, f2_order=(2, 3))  # the evaluation-only pairing
+    assert torch.equal(halves, correlation_matmul(f1[:2], f2[2:]))
+    bf16 = correlation_matmul(f1.bfloat16(), f2)  # fp32 partner of a bf16 map: converted while padding
+    assert bf16.dtype == torch.bfloat16
+    assert torch.equal(bf16, correlation_matmul(f1.bfloat16(), f2.bfloat16()))
+    with pytest.raises(ValueError, match="f2_order"):
+        correlation_matmul(f1, f2, f2_order=(0, 1, 2))
 
 
 @pytest.mark.parametrize("dtype", [torch.float32, torch.bfloat16])

@@ -22,6 +22,8 @@ the reference, so results agree to float rounding (about 1e-7 relative in fp32),
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import torch
 import torch.nn.functional as F
 
@@ -42,16 +44,28 @@ def tile_width(width: int) -> int:
 
 
 def correlation_matmul(
-    f1: torch.Tensor, f2: torch.Tensor, max_displacement: int = MAX_DISPLACEMENT, tile: int | None = None
+    f1: torch.Tensor,
+    f2: torch.Tensor,
+    max_displacement: int = MAX_DISPLACEMENT,
+    tile: int | None = None,
+    f2_order: Sequence[int] | None = None,
 ) -> torch.Tensor:
-    """B x (2r+1)^2 x H x W cost volume of two B x C x H x W maps (any memory format, float dtype)."""
-    if f1.shape != f2.shape or f1.dim() != 4:
+    """B x (2r+1)^2 x H x W cost volume of two B x C x H x W maps (any memory format, float dtype).
+
+    ``f2_order``: sample s is correlated with ``f2[f2_order[s]]`` (default: ``f2[s]``). ``f2`` may have another
+    float dtype than ``f1``; it is converted to ``f1.dtype``. Both happen in the one copy that pads ``f2``, so a
+    reordered or converted partner costs no extra pass.
+    """
+    if f1.dim() != 4 or f2.dim() != 4 or f1.shape[1:] != f2.shape[1:]:
         raise ValueError(
-            f"correlation expects two equal B x C x H x W maps, got {tuple(f1.shape)} and {tuple(f2.shape)}"
+            f"correlation expects two B x C x H x W maps of equal C, H, W, got {tuple(f1.shape)} and {tuple(f2.shape)}"
         )
     r = max_displacement
     window = 2 * r + 1
     batch, channels, height, width = f1.shape
+    order = list(range(batch)) if f2_order is None else list(f2_order)
+    if len(order) != batch or not all(0 <= s < f2.shape[0] for s in order):
+        raise ValueError(f"f2_order {f2_order} does not pick {batch} of the {f2.shape[0]} samples of f2")
     tile = tile or tile_width(width)
     padded_width = -(-width // tile) * tile
     tiles = padded_width // tile
@@ -62,7 +76,15 @@ def correlation_matmul(
     a = a.contiguous().view(height, batch, tiles, tile, channels)
     # f2 zero-padded by r (and the tile padding), H+2r x B x W'+2r x C, then every tile's reach
     # H+2r x B x tiles x C x (T+2r) materialised once
-    p = F.pad(f2.permute(2, 0, 3, 1), (0, 0, r, r + padded_width - width, 0, 0, r, r))
+    p = torch.empty(height + 2 * r, batch, padded_width + 2 * r, channels, dtype=f1.dtype, device=f1.device)
+    for border in (p[:r], p[r + height :], p[r : r + height, :, :r], p[r : r + height, :, r + width :]):
+        border.zero_()
+    inner = p[r : r + height, :, r : r + width]
+    if order == list(range(batch)) and f2.shape[0] == batch:
+        inner.copy_(f2.permute(2, 0, 3, 1))
+    else:
+        for s, source in enumerate(order):
+            inner[:, s].copy_(f2[source].permute(1, 2, 0))
     reach = p.unfold(2, tile + 2 * r, tile).contiguous()
     out = torch.empty(height, batch, padded_width, window, window, dtype=f1.dtype, device=f1.device)
     out_tiles = out.view(height, batch, tiles, tile, window, window)

@@ -75,9 +75,12 @@ def mirrored_batch(image_t: torch.Tensor, image_t1: torch.Tensor, dtype: torch.d
     return images
 
 
-def swap_frames(x: torch.Tensor) -> torch.Tensor:
-    """The batch reordered as ``SWAP`` (each sample's partner frame): two contiguous half-batch copies."""
-    return torch.cat([x[2:], x[:2]])
+def inverse_permutation(order: tuple[int, ...]) -> tuple[int, ...]:
+    """``inverse`` with ``inverse[order[s]] == s``."""
+    inverse = [0] * len(order)
+    for s, source in enumerate(order):
+        inverse[source] = s
+    return tuple(inverse)
 
 
 class ConvLeakyReLU(nn.Module):
@@ -133,30 +136,53 @@ def joined_heads(flow_head: nn.Conv2d, disp_head: nn.Conv2d) -> nn.Conv2d:
     return joined.requires_grad_(False).to(memory_format=torch.channels_last)
 
 
-def cat_channels_last(parts: list[torch.Tensor]) -> torch.Tensor:
-    """Concatenate B x C_i x H x W maps along channels into a channels-last tensor (any input layouts)."""
-    return torch.cat([part.permute(0, 2, 3, 1) for part in parts], dim=3).permute(0, 3, 1, 2)
+def cat_channels_last(parts: list[torch.Tensor], dtype: torch.dtype | None = None) -> torch.Tensor:
+    """Concatenate B x C_i x H x W maps (any layouts and float dtypes) along channels into a new channels-last
+    tensor of ``dtype`` (default: the first part's).
+
+    Each part is copied (and converted) once, straight into its channels: no converted temporaries, and a
+    plain ``torch.cat`` of channels-last maps is 3x slower.
+    """
+    batch, _, height, width = parts[0].shape
+    channels = sum(int(part.shape[1]) for part in parts)
+    dtype = dtype or parts[0].dtype
+    joined = torch.empty(batch, height, width, channels, dtype=dtype, device=parts[0].device).permute(
+        0, 3, 1, 2
+    )
+    start = 0
+    for part in parts:
+        joined[:, start : start + part.shape[1]].copy_(part)
+        start += part.shape[1]
+    return joined
 
 
 class CostVolume(nn.Module):
-    """LeakyReLU(0.1) of the 81-channel correlation (the model never uses the volume without it)."""
+    """LeakyReLU(0.1) of the 81-channel correlation (the model never uses the volume without it).
 
-    def forward(self, f1: torch.Tensor, f2: torch.Tensor) -> torch.Tensor:
-        return F.leaky_relu_(correlation_matmul(f1, f2), LRELU_SLOPE)
+    ``f2_order`` as in :func:`correlation_matmul`: the partner's sample order and its dtype conversion are
+    folded into the padding copy.
+    """
+
+    def forward(
+        self, f1: torch.Tensor, f2: torch.Tensor, f2_order: tuple[int, ...] | None = None
+    ) -> torch.Tensor:
+        return F.leaky_relu_(correlation_matmul(f1, f2, f2_order=f2_order), LRELU_SLOPE)
 
 
 class FeatureWarp(nn.Module):
-    """The scene-flow warp of :func:`warp_by_scene_flow`, sampling in float32 whatever the feature dtype."""
+    """The scene-flow warp of :func:`warp_by_scene_flow`, sampling in float32 whatever the feature dtype.
+
+    Returns float32: its one consumer, the cost volume, converts while it pads (no extra pass).
+    """
 
     def __init__(self, mask_threshold: float) -> None:
         super().__init__()
         self.mask_threshold = float(mask_threshold)
 
     def forward(self, x, scene_flow, disp, k, input_size: tuple[int, int]) -> torch.Tensor:
-        warped = warp_by_scene_flow(
+        return warp_by_scene_flow(
             x.float(), scene_flow, disp, k, input_size, self.mask_threshold, mask_in_grid=True
         )
-        return warped.to(x.dtype)
 
 
 def unflip_estimates(estimates: torch.Tensor) -> torch.Tensor:
@@ -270,30 +296,42 @@ class FastTestTimeForward(nn.Module):
         images = mirrored_batch(image_t, image_t1, self.dtype)
         k = torch.cat([k_t, k_t_flip] if evaluation_only else [k_t, k_t_flip, k_t1, k_t1_flip])
 
-        def own_and_partner(level: int) -> tuple[torch.Tensor, torch.Tensor]:
+        # Sample s is paired with partner_source[order[s]]. In the full forward that is the batch itself in SWAP
+        # order: the reordering happens in the cost volume's padding copy, and the warp runs on the unpermuted
+        # features with its per-sample inputs permuted instead (warp_order), so no feature map is reordered.
+        order = None if evaluation_only else SWAP
+        warp_order = None if evaluation_only else inverse_permutation(SWAP)
+
+        def level_features(level: int) -> tuple[torch.Tensor, torch.Tensor]:
             features = pyramid[level]
-            return (features[:2], features[2:]) if evaluation_only else (features, swap_frames(features))
+            return (features[:2], features[2:]) if evaluation_only else (features, features)
+
+        def reordered(t: torch.Tensor) -> torch.Tensor:
+            return t if warp_order is None else t[list(warp_order)]
+
+        def decoder_input(x: torch.Tensor, partner: torch.Tensor, extras: list[torch.Tensor]) -> torch.Tensor:
+            return cat_channels_last([self.cost_volume(x, partner, order), x, *extras], self.dtype)
 
         pyramid = self.pyramid(images)
-        x, partner = own_and_partner(0)  # level 0: the raw partner features are correlated, nothing is warped
-        feature = self.decoders[0](cat_channels_last([self.cost_volume(x, partner), x]))
+        x, partner = level_features(0)  # level 0: the raw partner features are correlated, nothing is warped
+        feature = self.decoders[0](decoder_input(x, partner, []))
         flow, disp = self._heads(0, feature)
         disp = torch.sigmoid(disp) * DISP_SCALE
         estimates = [(flow, disp)]
+        k_warp = reordered(k)
         for level in range(1, NUM_LEVELS):
-            x, partner = own_and_partner(level)
+            x, partner = level_features(level)
             h, w = int(x.shape[2]), int(x.shape[3])
             flow, disp = resize_as(flow, h, w), resize_as(disp, h, w)
             feature = self.upconvs[level - 1](feature)
-            warped = self.warp(partner, flow, disp, k, input_size)
-            parts = [self.cost_volume(x, warped), x, feature, flow.to(self.dtype), disp.to(self.dtype)]
-            feature = self.decoders[level](cat_channels_last(parts))
+            warped = self.warp(partner, reordered(flow), reordered(disp), k_warp, input_size)
+            feature = self.decoders[level](decoder_input(x, warped, [feature, flow, disp]))
             residual, disp = self._heads(level, feature)
             flow = flow + residual
             if level < NUM_LEVELS - 1:
                 disp = torch.sigmoid(disp) * DISP_SCALE
             else:  # the context network refines the flow and replaces the disparity (from the raw logit)
-                context_input = cat_channels_last([feature, flow.to(self.dtype), disp.to(self.dtype)])
+                context_input = cat_channels_last([feature, flow, disp], self.dtype)
                 heads = self.context_heads(self.context(context_input).float())
                 flow = flow + heads[:, :3]
                 disp = torch.sigmoid(heads[:, 3:]) * DISP_SCALE

@@ -296,7 +296,7 @@ class FastTestTimeForward(nn.Module):
         images = mirrored_batch(image_t, image_t1, self.dtype)
         k = torch.cat([k_t, k_t_flip] if evaluation_only else [k_t, k_t_flip, k_t1, k_t1_flip])
 
-        # Sample s is paired with partner_source[order[s]]. In the full forward that is the batch itself in SWAP
+        # Sample s is paired with partner[order[s]]. In the full forward, partner is the batch itself in SWAP
         # order: the reordering happens in the cost volume's padding copy, and the warp runs on the unpermuted
         # features with its per-sample inputs permuted instead (warp_order), so no feature map is reordered.
         order = None if evaluation_only else SWAP

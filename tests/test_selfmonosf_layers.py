@@ -133,6 +133,20 @@ def test_border_blend_weights_by_hand():
     blended = postprocess.border_blend(torch.zeros(1, 1, 1, 21), torch.ones(1, 1, 1, 21))
     # left border from the flipped pass (1), right border from the normal pass (0), the middle averaged
     assert blended.flatten().tolist() == [1.0, 1.0] + [0.5] * 17 + [0.0, 0.0]
+    banded = postprocess.border_blend_banded(torch.zeros(1, 1, 1, 21), torch.ones(1, 1, 1, 21))
+    assert banded.flatten().tolist() == blended.flatten().tolist()
+
+
+@pytest.mark.parametrize("width", [3, 11, 20, 21, 104, 832, 1242])
+def test_banded_border_blend_is_bit_identical_to_the_formula(width):
+    generator = torch.Generator().manual_seed(width)
+    normal = torch.randn(2, 4, 5, width, generator=generator) * 100
+    unflipped = torch.randn(2, 4, 5, width, generator=generator) * 100
+    normal[0, 0, 0], unflipped[0, 0, 0] = 0.0, -0.0  # a row of signed zeros: the sign must survive too
+    expected = postprocess.border_blend(normal, unflipped)
+    banded = postprocess.border_blend_banded(normal, unflipped)
+    assert torch.equal(banded, expected)
+    assert torch.equal(torch.signbit(banded), torch.signbit(expected))
 
 
 def test_unflip_mirrors_and_negates_scene_flow_x():

@@ -220,7 +220,7 @@ class FlipPostProcess(nn.Module):
             # NCHW: the channels-last resize kernel rounds differently from the reference's
             both = resize_as(torch.cat([flow, disp], dim=1).contiguous(), *sizes[index])
             normal, mirrored = both[0::2], both[1::2]
-            blended = postprocess.border_blend(normal, unflip_estimates(mirrored))
+            blended = postprocess.border_blend_banded(normal, unflip_estimates(mirrored))
             for row, (flow_name, disp_name) in enumerate(names):
                 for name, channels in ((flow_name, slice(0, 3)), (disp_name, slice(3, 4))):
                     if not evaluation_only:

@@ -34,5 +34,29 @@ def border_blend_weights(width: int, like: torch.Tensor) -> tuple[torch.Tensor, 
 def border_blend(normal: torch.Tensor, unflipped: torch.Tensor) -> torch.Tensor:
     """Blend the normal-pass and the un-flipped second-pass estimate (B x C x H x W each)."""
     left, right = border_blend_weights(normal.shape[3], normal)
+    return _blend(normal, unflipped, left, right)
+
+
+def _blend(
+    normal: torch.Tensor, unflipped: torch.Tensor, left: torch.Tensor, right: torch.Tensor
+) -> torch.Tensor:
     mean = 0.5 * (normal + unflipped)
     return right * normal + left * unflipped + (1.0 - left - right) * mean
+
+
+def border_blend_banded(normal: torch.Tensor, unflipped: torch.Tensor) -> torch.Tensor:
+    """:func:`border_blend` with the full formula evaluated on the two border bands only.
+
+    Between the bands both weights are exactly 0, where the formula reduces to ``(0 + 0) + 1 * mean`` = ``mean``
+    bit for bit (for finite inputs); so the middle 80 % of the columns cost the two passes of the mean instead
+    of the formula's seven.
+    """
+    width = normal.shape[3]
+    left, right = border_blend_weights(width, normal)
+    left_band, right_band = int((left != 0).sum()), int((right != 0).sum())
+    if left_band + right_band >= width:
+        return _blend(normal, unflipped, left, right)
+    out = torch.add(normal, unflipped).mul_(0.5)
+    for band in (slice(0, left_band), slice(width - right_band, width)):
+        out[..., band] = _blend(normal[..., band], unflipped[..., band], left[..., band], right[..., band])
+    return out

@@ -236,8 +236,8 @@ class SelfMonoSFAdapter(Adapter):
             "precision_used": self.precision_used,
             "precision_note": self.precision_note,
             "bf16_policy": (
-                "bf16: pyramid, correlation, decoder and context conv stacks; fp32: flow/disparity heads, "
-                "residual sums, sigmoid, warping geometry and sampling, post-processing"
+                "bf16: pyramid, correlation, decoder and context conv stacks, flow/disparity head convs; "
+                "fp32: head outputs, residual sums, sigmoid, warping geometry and sampling, post-processing"
                 if self.precision_used == "bf16"
                 else None
             ),

@@ -23,8 +23,11 @@ What differs from the reference arrangement, and why each keeps the outputs (to 
   context network run on samples ``[t, t mirrored]`` alone, and only those two finest outputs are
   post-processed: half the decoder work, the same two arrays.
 * **bf16** (``precision="bf16"``, CPUs with AVX512-BF16 / AMX only): the pyramid, correlation, decoder and
-  context convolution stacks run in bfloat16; the flow and disparity heads, the residual sums, the sigmoid,
-  the warping geometry and grid sampling, and all post-processing stay float32.
+  context convolution stacks and the flow / disparity head convolutions run in bfloat16 (each head's 4-channel
+  output goes to float32 at once); the residual sums, the sigmoid, the warping geometry and grid sampling, and
+  all post-processing stay float32. Running the heads in bf16 saves 8-11 % of the bf16 forward and raises the
+  mean drift against fp32 by 5-30 % of itself, with no change in D1 / D2 outlier status (README,
+  ``bench/benchmarks/bf16_drift.py``): their inputs are bf16 already.
 
 Every stage is an ``nn.Module`` so :mod:`bench.stage_timing` can attribute time to it (see :func:`stages`).
 """
@@ -118,7 +121,7 @@ def fuse_conv_leaky_relu(module: nn.Module) -> nn.Module:
 
 
 def joined_heads(flow_head: nn.Conv2d, disp_head: nn.Conv2d) -> nn.Conv2d:
-    """One fp32 conv computing both heads: output channels 0-2 = ``flow_head``, 3 = ``disp_head``.
+    """One conv computing both heads: output channels 0-2 = ``flow_head``, 3 = ``disp_head`` (fp32 weights).
 
     Each output channel of a convolution depends only on its own filter, so joining the filters changes
     nothing but the number of passes over the 32-channel feature.
@@ -252,12 +255,15 @@ class FastTestTimeForward(nn.Module):
         self.pyramid = net.feature_pyramid_extractor.to(self.dtype)
         self.upconvs = net.upconv_layers.to(self.dtype)
         self.decoders = nn.ModuleList(decoder.convs.to(self.dtype) for decoder in net.flow_estimators)
-        # the scene-flow (3 ch) and disparity (1 ch) heads of each decoder as one 4-channel conv, fp32
+        # the scene-flow (3 ch) and disparity (1 ch) heads of each decoder as one 4-channel conv
         self.heads = nn.ModuleList(
-            joined_heads(decoder.conv_sf[0], decoder.conv_d1[0]) for decoder in net.flow_estimators
+            joined_heads(decoder.conv_sf[0], decoder.conv_d1[0]).to(self.dtype)
+            for decoder in net.flow_estimators
         )
         self.context = net.context_networks.convs.to(self.dtype)
-        self.context_heads = joined_heads(net.context_networks.conv_sf[0], net.context_networks.conv_d1[0][0])
+        self.context_heads = joined_heads(
+            net.context_networks.conv_sf[0], net.context_networks.conv_d1[0][0]
+        ).to(self.dtype)
         self.cost_volume = CostVolume()
         self.warp = FeatureWarp(network.mask_threshold)
         self.postprocess = FlipPostProcess()
@@ -279,7 +285,7 @@ class FastTestTimeForward(nn.Module):
         }
 
     def _heads(self, level: int, feature: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        out = self.heads[level](feature.float())
+        out = self.heads[level](feature).float()
         return out[:, :3], out[:, 3:]
 
     def forward(
@@ -332,7 +338,7 @@ class FastTestTimeForward(nn.Module):
                 disp = torch.sigmoid(disp) * DISP_SCALE
             else:  # the context network refines the flow and replaces the disparity (from the raw logit)
                 context_input = cat_channels_last([feature, flow, disp], self.dtype)
-                heads = self.context_heads(self.context(context_input).float())
+                heads = self.context_heads(self.context(context_input)).float()
                 flow = flow + heads[:, :3]
                 disp = torch.sigmoid(heads[:, 3:]) * DISP_SCALE
             estimates.append((flow, disp))

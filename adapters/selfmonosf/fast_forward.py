@@ -86,6 +86,10 @@ def inverse_permutation(order: tuple[int, ...]) -> tuple[int, ...]:
     return tuple(inverse)
 
 
+# the warp's per-sample inputs in the order that makes its output land in SWAP order (see forward)
+SWAP_WARP_ORDER = inverse_permutation(SWAP)
+
+
 class ConvLeakyReLU(nn.Module):
     """``LeakyReLU(conv(x))`` through oneDNN's fused convolution + activation when torch has it."""
 
@@ -306,7 +310,7 @@ class FastTestTimeForward(nn.Module):
         # order: the reordering happens in the cost volume's padding copy, and the warp runs on the unpermuted
         # features with its per-sample inputs permuted instead (warp_order), so no feature map is reordered.
         order = None if evaluation_only else SWAP
-        warp_order = None if evaluation_only else inverse_permutation(SWAP)
+        warp_order = None if evaluation_only else SWAP_WARP_ORDER
 
         def level_features(level: int) -> tuple[torch.Tensor, torch.Tensor]:
             features = pyramid[level]

@@ -34,13 +34,12 @@ def border_blend_weights(width: int, like: torch.Tensor) -> tuple[torch.Tensor, 
 def border_blend(normal: torch.Tensor, unflipped: torch.Tensor) -> torch.Tensor:
     """Blend the normal-pass and the un-flipped second-pass estimate (B x C x H x W each)."""
     left, right = border_blend_weights(normal.shape[3], normal)
-    return _blend(normal, unflipped, left, right)
+    return _blend(normal, unflipped, left, right, 0.5 * (normal + unflipped))
 
 
 def _blend(
-    normal: torch.Tensor, unflipped: torch.Tensor, left: torch.Tensor, right: torch.Tensor
+    normal: torch.Tensor, unflipped: torch.Tensor, left: torch.Tensor, right: torch.Tensor, mean: torch.Tensor
 ) -> torch.Tensor:
-    mean = 0.5 * (normal + unflipped)
     return right * normal + left * unflipped + (1.0 - left - right) * mean
 
 
@@ -54,9 +53,12 @@ def border_blend_banded(normal: torch.Tensor, unflipped: torch.Tensor) -> torch.
     width = normal.shape[3]
     left, right = border_blend_weights(width, normal)
     left_band, right_band = int((left != 0).sum()), int((right != 0).sum())
+    mean = torch.add(normal, unflipped).mul_(0.5)
     if left_band + right_band >= width:
-        return _blend(normal, unflipped, left, right)
-    out = torch.add(normal, unflipped).mul_(0.5)
+        return _blend(normal, unflipped, left, right, mean)
     for band in (slice(0, left_band), slice(width - right_band, width)):
-        out[..., band] = _blend(normal[..., band], unflipped[..., band], left[..., band], right[..., band])
-    return out
+        # the right-hand side is computed whole before it overwrites the band's mean
+        mean[..., band] = _blend(
+            normal[..., band], unflipped[..., band], left[..., band], right[..., band], mean[..., band]
+        )
+    return mean

@@ -29,6 +29,7 @@ def test_bench_times_predict_of_an_adapter_without_torch_model(shared, tmp_path)
     assert report["schema"] == "monosf-bench/runtime/1"
     assert report["protocol"]["pair"] == {"frame_id": "000003", "data": str(data), "size": [375, 1242]}
     assert report["conv_floor_s"] is None  # no adapter with a torch forward: no floor
+    assert report["matmul_bound_s"] is None and report["matmul_bound_over_floor"] is None
     (result,) = report["results"]
     assert result["mode"] == "predict"
     assert result["runs"] == 10 and len(result["samples_s"]) == 10
@@ -73,6 +74,10 @@ def test_bench_selfmonosf_reports_forward_stages_and_floor_ratio(shared, tmp_pat
         0.5 * (report["conv_floor_before_s"] + report["conv_floor_after_s"])
     )
     assert result["forward_over_floor"] == pytest.approx(result["forward_median_s"] / report["conv_floor_s"])
+    assert report["matmul_bound_over_floor"] == pytest.approx(
+        report["matmul_bound_s"] / report["conv_floor_s"]
+    )
+    assert "fp32 torch.mm" in report["protocol"]["matmul_bound"]
     # predict's cheaper forward is timed beside the full one, which stays the headline
     assert len(result["evaluation_samples_s"]) == 10
     assert result["evaluation_forward_over_floor"] == pytest.approx(

@@ -51,6 +51,11 @@ def test_tile_width_is_the_largest_divisor_up_to_13(width, tile):
     assert tile_width(width) == tile
 
 
+@pytest.mark.parametrize(("width", "tile"), [(208, 26), (26, 26), (13, 13), (16, 8), (52 + 1, 13)])
+def test_bf16_tile_width_is_26_where_it_divides(width, tile):
+    assert tile_width(width, torch.bfloat16) == tile
+
+
 def test_matmul_correlation_by_hand():
     # f1 = 1 (2 channels); f2 channel 0 = 10 y + x, channel 1 = 0: corr = (10 y' + x') / 2 at the displaced pixel
     f1 = torch.ones(1, 2, 3, 3)
@@ -80,6 +85,17 @@ def test_matmul_correlation_equals_the_slice_correlation(width, channels_last):
     torch.testing.assert_close(
         correlation_matmul(f1, f2), correlation_by_slices(f1, f2), rtol=1e-5, atol=1e-6
     )
+
+
+@pytest.mark.parametrize("width", [52, 13])  # two 26-column tiles; one 13-column tile
+def test_bf16_matmul_correlation_equals_the_slice_correlation_to_bf16_rounding(width):
+    generator = torch.Generator().manual_seed(width)
+    f1, f2 = (torch.randn(2, 8, 5, width, generator=generator).bfloat16() for _ in range(2))
+    expected = correlation_by_slices(f1.float(), f2.float())  # exact products of the bf16 inputs
+    ours = correlation_matmul(f1, f2)
+    assert ours.dtype == torch.bfloat16
+    # the only difference is the bf16 rounding of each output (2^-8 relative) and the summation order
+    torch.testing.assert_close(ours.float(), expected, rtol=2**-8, atol=1e-3)
 
 
 def test_matmul_correlation_rejects_unequal_maps():

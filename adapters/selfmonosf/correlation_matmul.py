@@ -30,13 +30,18 @@ import torch.nn.functional as F
 from adapters.selfmonosf.correlation import MAX_DISPLACEMENT
 
 
-def tile_width(width: int) -> int:
-    """Tile width T: the largest divisor of ``width`` in 8..13 (no padding needed), else 13 (width padded).
+def tile_width(width: int, dtype: torch.dtype = torch.float32) -> int:
+    """Tile width T: in bf16, 26 where it divides ``width``; otherwise the largest divisor of ``width`` in 8..13
+    (no padding needed), else 13 (width padded).
 
     Larger tiles mean fewer, larger matmuls but more wasted products ((T + 2r) / (2r + 1)); around 13 the two
-    balance (measured at 64 x 208: T = 13 beats 8, 16 and 26 in fp32 and bf16). KITTI's 832-px network
-    width gives level widths 13 * 2^k, so T = 13 everywhere there.
+    balance in fp32 (measured at 64 x 208: T = 13 beats 8, 16 and 26). bf16's AMX products favour the larger
+    tile: T = 26 made the whole bf16 forward 1-2 % faster (interleaved A/B, three runs), and fp32 8-16 % slower.
+    KITTI's 832-px network width gives level widths 13 * 2^k, so T = 13 (bf16: 26 down to the 26-px level)
+    everywhere there.
     """
+    if dtype == torch.bfloat16 and width % 26 == 0:
+        return 26
     for tile in range(13, 7, -1):
         if width % tile == 0:
             return tile
@@ -66,7 +71,7 @@ def correlation_matmul(
     order = list(range(batch)) if f2_order is None else list(f2_order)
     if len(order) != batch or not all(0 <= s < f2.shape[0] for s in order):
         raise ValueError(f"f2_order {f2_order} does not pick {batch} of the {f2.shape[0]} samples of f2")
-    tile = tile or tile_width(width)
+    tile = tile or tile_width(width, f1.dtype)
     padded_width = -(-width // tile) * tile
     tiles = padded_width // tile
     # f1 as H x B x W' x C (channels innermost), viewed as tiles: H x B x tiles x T x C

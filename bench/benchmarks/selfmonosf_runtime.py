@@ -17,7 +17,9 @@ median / floor median. Same network input as ``monosf bench`` (the synthetic KIT
 A further item, ``forward-convs``, is the lower bound of the fast forward: the floor's convolutions as the
 fast forward executes them (each shape once, as one batch of its ``count`` samples, channels-last fp32
 through oneDNN's fused convolution + LeakyReLU) and nothing else; its ratio to the floor is the best
-``forward / floor`` any fp32 forward built on these kernels can reach.
+``forward / floor`` any fp32 forward built on these kernels can reach. And ``matmul-bound`` is the forward's
+152.4 GFLOP at the rate of one large square fp32 matrix product (:mod:`bench.matmul_bound`): its ratio to the
+floor is the best any fp32 implementation of those FLOPs can reach, whatever its kernels.
 """
 
 from __future__ import annotations
@@ -46,9 +48,10 @@ def run(
 
     from adapters.selfmonosf.adapter import SelfMonoSFAdapter
     from adapters.selfmonosf.fast_forward import bf16_supported
-    from bench.conv_floor import build_convolution, selfmonosf_convolutions
+    from bench.conv_floor import build_convolution, selfmonosf_convolutions, total_gflop
     from bench.forward_bench import synthetic_pair
     from bench.host_load import HostLoad
+    from bench.matmul_bound import MATMUL_SIZE, matmul_bound
     from bench.timing import CLOCKS, environment_fingerprint, summarize
 
     timer = CLOCKS[clock]
@@ -95,6 +98,8 @@ def run(
     items = {name: (forward, None) for name, forward in forwards.items()}
     items["forward-convs"] = (forward_convs, None)
     items["conv-floor"] = (floor, timed_floor)
+    bound = matmul_bound(total_gflop(selfmonosf_convolutions()), timer=timer)
+    items["matmul-bound"] = (bound, bound)
     for fn, _ in items.values():  # warm-up
         fn()
         fn()
@@ -117,7 +122,7 @@ def run(
     floor_median = stats["conv-floor"]["median_s"] if stats["conv-floor"] else None
     ratios = {
         name: (stats[name]["median_s"] / floor_median if stats[name] and floor_median else None)
-        for name in [*forwards, "forward-convs"]
+        for name in [*forwards, "forward-convs", "matmul-bound"]
     }
     return {
         "schema": "monosf-bench/runtime-interleaved/1",
@@ -129,6 +134,7 @@ def run(
             "rounds": rounds,
             "network_input": [256, 832],
             "floor": "every convolution of the forward once per round, eager fp32 NCHW nn.Conv2d, x count, summed",
+            "matmul_bound": f"the floor's GFLOP at the rate of one {MATMUL_SIZE}-square fp32 torch.mm",
         },
         "checkpoint": str(checkpoint),
         "clean_samples": {name: len(values) for name, values in clean.items()},

@@ -101,6 +101,7 @@ def run(args) -> int:
     from bench.atomic import atomic_write_bytes
     from bench.conv_floor import measure_conv_floor
     from bench.forward_bench import benchmark_adapter, synthetic_pair
+    from bench.matmul_bound import MATMUL_SIZE, measure_matmul_bound
     from bench.options import parse_set_options
     from bench.timing import environment_fingerprint
     from metrics.errors import InputError
@@ -128,6 +129,9 @@ def run(args) -> int:
     # load during the run (other processes on a shared host) biases forward/floor less; both are kept.
     quiet = {"max_foreign": args.max_foreign, "patience_s": args.patience}
     floor_before = measure_conv_floor(clock=args.clock, **quiet) if wants_floor else None
+    bound_before = (
+        measure_matmul_bound(floor_before.gflop, clock=args.clock, **quiet) if wants_floor else None
+    )
     results = [
         benchmark_adapter(
             adapter,
@@ -142,11 +146,14 @@ def run(args) -> int:
         for adapter in adapters
     ]
     floor_after = measure_conv_floor(clock=args.clock, **quiet) if wants_floor else None
+    bound_after = measure_matmul_bound(floor_after.gflop, clock=args.clock, **quiet) if wants_floor else None
     floor_s = 0.5 * (floor_before.total_s + floor_after.total_s) if wants_floor else None
+    bound_s = 0.5 * (bound_before + bound_after) if wants_floor else None
     if wants_floor:
         print(
             f"conv floor: {floor_s:.4f} s for {floor_before.gflop:.1f} GFLOP "
-            f"(before {floor_before.total_s:.4f} s, after {floor_after.total_s:.4f} s)"
+            f"(before {floor_before.total_s:.4f} s, after {floor_after.total_s:.4f} s); "
+            f"the same GFLOP at fp32 matmul speed: {bound_s:.4f} s = {bound_s / floor_s:.3f} x floor"
         )
     for result in results:
         if result["mode"] == "forward" and floor_s:
@@ -178,6 +185,9 @@ def run(args) -> int:
             "pair": {"frame_id": pair.frame_id, "data": args.data, "size": list(pair.size)},
             "conv_floor": "each convolution alone as an eager fp32 NCHW nn.Conv2d, median of 7 after 2 "
             "warm-ups, times its executions, summed; measured before and after the adapters, mean used",
+            "matmul_bound": f"the floor's GFLOP at the rate of one {MATMUL_SIZE}-square fp32 torch.mm (median of 7 "
+            "after 2 warm-ups, before and after the adapters, mean used): no fp32 implementation of these "
+            "convolutions' arithmetic beats it, so matmul_bound_over_floor bounds fp32 forward_over_floor",
             "evaluation_forward": "what predict runs where the adapter has a cheaper forward (Self-Mono-SF fast: "
             "forward direction only, finest disp_l1_pp / flow_f_pp), same runs and warm-up; its ratio is to "
             "the full forward's floor",
@@ -186,6 +196,8 @@ def run(args) -> int:
         "conv_floor_before_s": floor_before.total_s if floor_before else None,
         "conv_floor_after_s": floor_after.total_s if floor_after else None,
         "conv_floor": floor_before.as_dict() if floor_before else None,
+        "matmul_bound_s": bound_s,
+        "matmul_bound_over_floor": bound_s / floor_s if wants_floor else None,
         "results": results,
         "threads": threads,
         "provenance": environment,

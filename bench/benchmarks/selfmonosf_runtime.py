@@ -17,7 +17,8 @@ median / floor median. Same network input as ``monosf bench`` (the synthetic KIT
 A further item, ``forward-convs``, is the lower bound of the fast forward: the floor's convolutions as the
 fast forward executes them (each shape once, as one batch of its ``count`` samples, channels-last fp32
 through oneDNN's fused convolution + LeakyReLU) and nothing else; its ratio to the floor is the best
-``forward / floor`` any fp32 forward built on these kernels can reach. And ``matmul-bound`` is the forward's
+``forward / floor`` any fp32 forward built on these kernels can reach (``forward-convs-bf16``: the same in
+bf16, where the CPU has it). And ``matmul-bound`` is the forward's
 152.4 GFLOP at the rate of one large square fp32 matrix product (:mod:`bench.matmul_bound`): its ratio to the
 floor is the best any fp32 implementation of those FLOPs can reach, whatever its kernels.
 """
@@ -27,6 +28,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
@@ -90,13 +92,19 @@ def run(
                 total += (timer() - start) * count
         return total
 
-    def forward_convs() -> None:
-        with torch.no_grad():
-            for x, weight, bias, padding, stride, dilation in batched:
-                fused(x, weight, bias, padding, stride, dilation, 1, "leaky_relu", [0.1], "")
+    def forward_convs(convs: list[tuple]) -> Callable[[], None]:
+        def run_all() -> None:
+            with torch.no_grad():
+                for x, weight, bias, padding, stride, dilation in convs:
+                    fused(x, weight, bias, padding, stride, dilation, 1, "leaky_relu", [0.1], "")
+
+        return run_all
 
     items = {name: (forward, None) for name, forward in forwards.items()}
-    items["forward-convs"] = (forward_convs, None)
+    items["forward-convs"] = (forward_convs(batched), None)
+    if bf16_supported():  # the same calls in bf16: what the bf16 forward's convolutions cost at best
+        bf16 = [(x.bfloat16(), w.bfloat16(), b.bfloat16(), *rest) for x, w, b, *rest in batched]
+        items["forward-convs-bf16"] = (forward_convs(bf16), None)
     items["conv-floor"] = (floor, timed_floor)
     bound = matmul_bound(total_gflop(selfmonosf_convolutions()), timer=timer)
     items["matmul-bound"] = (bound, bound)
@@ -122,7 +130,7 @@ def run(
     floor_median = stats["conv-floor"]["median_s"] if stats["conv-floor"] else None
     ratios = {
         name: (stats[name]["median_s"] / floor_median if stats[name] and floor_median else None)
-        for name in [*forwards, "forward-convs", "matmul-bound"]
+        for name in [*forwards, *(name for name in items if name.startswith("forward-convs")), "matmul-bound"]
     }
     return {
         "schema": "monosf-bench/runtime-interleaved/1",

@@ -7,12 +7,13 @@ cache. So
     bound_s = total_gflop / (2 n^3 / t_matmul)       (seconds)
 
 — the time the forward's convolution FLOPs would take at the rate of one ``n x n`` by ``n x n`` fp32
-``torch.mm`` — bounds the convolution time of any fp32 implementation that performs those FLOPs (oneDNN,
-im2col + BLAS, a compiler), short of changing the arithmetic (Winograd, FFT). Its ratio to the convolution
-floor is the lowest ``forward / floor`` such an implementation can reach, measured in the same run.
+``torch.mm`` — is a practical lower bound on the convolution time of any fp32 implementation that performs
+those FLOPs (oneDNN, im2col + BLAS, a compiler), short of changing the arithmetic (Winograd, FFT): the fast
+forward's oneDNN convolutions come within 2-12 % of it. Its ratio to the convolution floor is the lowest
+``forward / floor`` such an implementation can reach, measured in the same run.
 
 fp32 only: in bf16, ``torch.mm`` of square matrices reaches 0.5-1.3 TFLOP/s here while the model's own
-channels-last convolutions reach 1.5-2.8, so it bounds nothing.
+channels-last convolutions reach 1.5-2.3 on the large layers, so it bounds nothing.
 """
 
 from __future__ import annotations

@@ -18,9 +18,9 @@ A further item, ``forward-convs``, is the lower bound of the fast forward: the f
 fast forward executes them (each shape once, as one batch of its ``count`` samples, channels-last fp32
 through oneDNN's fused convolution + LeakyReLU) and nothing else; its ratio to the floor is the best
 ``forward / floor`` any fp32 forward built on these kernels can reach (``forward-convs-bf16``: the same in
-bf16, where the CPU has it). And ``matmul-bound`` is the forward's
-152.4 GFLOP at the rate of one large square fp32 matrix product (:mod:`bench.matmul_bound`): its ratio to the
-floor is the best any fp32 implementation of those FLOPs can reach, whatever its kernels.
+bf16, where the CPU has it). And ``matmul-bound`` is the forward's 152.4 GFLOP at the rate of one large
+square fp32 matrix product (:mod:`bench.matmul_bound`): its ratio to the floor is, in practice, the best any
+fp32 implementation of those FLOPs can reach, whatever its kernels.
 """
 
 from __future__ import annotations

@@ -186,8 +186,9 @@ def run(args) -> int:
             "conv_floor": "each convolution alone as an eager fp32 NCHW nn.Conv2d, median of 7 after 2 "
             "warm-ups, times its executions, summed; measured before and after the adapters, mean used",
             "matmul_bound": f"the floor's GFLOP at the rate of one {MATMUL_SIZE}-square fp32 torch.mm (median of 7 "
-            "after 2 warm-ups, before and after the adapters, mean used): no fp32 implementation of these "
-            "convolutions' arithmetic beats it, so matmul_bound_over_floor bounds fp32 forward_over_floor",
+            "after 2 warm-ups, before and after the adapters, mean used): a practical lower bound for any fp32 "
+            "implementation of these convolutions' arithmetic, so matmul_bound_over_floor bounds fp32 "
+            "forward_over_floor",
             "evaluation_forward": "what predict runs where the adapter has a cheaper forward (Self-Mono-SF fast: "
             "forward direction only, finest disp_l1_pp / flow_f_pp), same runs and warm-up; its ratio is to "
             "the full forward's floor",

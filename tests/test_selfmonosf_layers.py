@@ -160,6 +160,19 @@ def test_unflip_mirrors_and_negates_scene_flow_x():
     assert postprocess.unflip_disparity(flow[:, :1])[0, 0, 0].tolist() == [3.0, 2.0, 1.0, 0.0]
 
 
+def test_unflip_estimates_is_the_two_unflips_in_one():
+    estimates = torch.arange(16.0).view(1, 4, 1, 4)  # scene flow x, y, z; disparity
+    unflipped = postprocess.unflip_estimates(estimates)
+    assert unflipped[0, :, 0].tolist() == [
+        [-3.0, -2.0, -1.0, -0.0],
+        [7.0, 6.0, 5.0, 4.0],
+        [11.0, 10.0, 9.0, 8.0],
+        [15.0, 14.0, 13.0, 12.0],
+    ]
+    assert torch.equal(unflipped[:, :3], postprocess.unflip_scene_flow(estimates[:, :3]))
+    assert torch.equal(unflipped[:, 3:], postprocess.unflip_disparity(estimates[:, 3:]))
+
+
 @pytest.mark.parametrize("threshold", [0.999, 1.0])
 def test_mask_threshold_reaches_the_warping_layer(threshold):
     assert MonoSceneFlow(mask_threshold=threshold).warping_layer_sf.mask_threshold == threshold

@@ -43,7 +43,7 @@ from torch import nn
 from adapters.selfmonosf import postprocess
 from adapters.selfmonosf.correlation_matmul import correlation_matmul
 from adapters.selfmonosf.layers import DISP_SCALE, LRELU_SLOPE
-from adapters.selfmonosf.network import NUM_LEVELS, QUANTITIES, MonoSceneFlow, resize_as
+from adapters.selfmonosf.network import NUM_LEVELS, QUANTITIES, MonoSceneFlow, output_sizes, resize_as
 from adapters.selfmonosf.warping import warp_by_scene_flow
 
 PRECISIONS = {"fp32": torch.float32, "bf16": torch.bfloat16}
@@ -192,13 +192,6 @@ class FeatureWarp(nn.Module):
         )
 
 
-def unflip_estimates(estimates: torch.Tensor) -> torch.Tensor:
-    """Mirror B x 4 x H x W estimates (scene flow x, y, z; disparity) along the width, negating the flow's X."""
-    mirrored = torch.flip(estimates, dims=[3])
-    mirrored[:, 0].neg_()
-    return mirrored
-
-
 class FlipPostProcess(nn.Module):
     """Final upsampling of every level's estimate and the border blend of the two passes (float32).
 
@@ -227,7 +220,7 @@ class FlipPostProcess(nn.Module):
             # NCHW: the channels-last resize kernel rounds differently from the reference's
             both = resize_as(torch.cat([flow, disp], dim=1).contiguous(), *sizes[index])
             normal, mirrored = both[0::2], both[1::2]
-            blended = postprocess.border_blend_banded(normal, unflip_estimates(mirrored))
+            blended = postprocess.border_blend_banded(normal, postprocess.unflip_estimates(mirrored))
             for row, (flow_name, disp_name) in enumerate(names):
                 for name, channels in ((flow_name, slice(0, 3)), (disp_name, slice(3, 4))):
                     if not evaluation_only:
@@ -346,6 +339,4 @@ class FastTestTimeForward(nn.Module):
                 flow = flow + heads[:, :3]
                 disp = torch.sigmoid(heads[:, 3:]) * DISP_SCALE
             estimates.append((flow, disp))
-        # estimate i (finest first) is resized to the finest-first pyramid entry i, the image size first
-        sizes = [input_size] + [(int(f.shape[2]), int(f.shape[3])) for f in pyramid[::-1]]
-        return self.postprocess(estimates, sizes, evaluation_only)
+        return self.postprocess(estimates, output_sizes(pyramid, input_size), evaluation_only)

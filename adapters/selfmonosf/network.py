@@ -172,14 +172,20 @@ def run_coarse_to_fine(
     return finest_first(estimates, pyramid_t, input_size)
 
 
+def output_sizes(pyramid: list[torch.Tensor], input_size: Sequence[int]) -> list[tuple[int, int]]:
+    """The size each estimate is resized to, finest first: the image, then the pyramid levels 1/2, 1/4, ...
+    (``pyramid`` coarsest first, as the extractor returns it)."""
+    return [(int(input_size[0]), int(input_size[1]))] + [
+        (int(f.shape[2]), int(f.shape[3])) for f in pyramid[::-1]
+    ]
+
+
 def finest_first(
     estimates: dict[str, list[torch.Tensor]], pyramid: list[torch.Tensor], input_size: Sequence[int]
 ) -> dict[str, list[torch.Tensor]]:
     """Reverse per-level estimates (coarsest first) and resize estimate i, bilinearly with align_corners=True
-    and without value scaling, to the size of entry i of the finest-first pyramid [image, 1/2, 1/4, ...]."""
-    sizes = [(int(input_size[0]), int(input_size[1]))] + [
-        (int(f.shape[2]), int(f.shape[3])) for f in pyramid[::-1]
-    ]
+    and without value scaling, to ``output_sizes(pyramid, input_size)[i]``."""
+    sizes = output_sizes(pyramid, input_size)
     return {
         name: [resize_as(v, *sizes[i]) for i, v in enumerate(values[::-1])]
         for name, values in estimates.items()

@@ -24,6 +24,14 @@ def unflip_scene_flow(flow: torch.Tensor) -> torch.Tensor:
     return torch.cat([-mirrored[:, 0:1], mirrored[:, 1:]], dim=1)
 
 
+def unflip_estimates(estimates: torch.Tensor) -> torch.Tensor:
+    """Mirror B x 4 x H x W estimates (scene flow x, y, z; disparity) along the width, negating the flow's X:
+    :func:`unflip_scene_flow` and :func:`unflip_disparity` of the two parts, in one flip."""
+    mirrored = torch.flip(estimates, dims=[3])
+    mirrored[:, 0].neg_()
+    return mirrored
+
+
 def border_blend_weights(width: int, like: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """(left, right) weights of shape 1 x 1 x 1 x width, see the module docstring."""
     x = torch.linspace(0.0, 1.0, width, dtype=like.dtype, device=like.device).view(1, 1, 1, width)

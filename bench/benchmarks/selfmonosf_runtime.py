@@ -130,7 +130,8 @@ def run(
     floor_median = stats["conv-floor"]["median_s"] if stats["conv-floor"] else None
     ratios = {
         name: (stats[name]["median_s"] / floor_median if stats[name] and floor_median else None)
-        for name in [*forwards, *(name for name in items if name.startswith("forward-convs")), "matmul-bound"]
+        for name in items
+        if name != "conv-floor"
     }
     return {
         "schema": "monosf-bench/runtime-interleaved/1",

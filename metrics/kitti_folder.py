@@ -163,12 +163,13 @@ def _ground_truth(job: _Job, frame_id: str) -> FrameGroundTruth:
     files = {file_label(name, frame_id): job.gt.path(name, frame_id) for name in job.gt.maps}
     key = cache.state_key(files)  # before reading, see GroundTruthCache.state_key
     hashes = cache.known_hashes(key, files)
-    gt = cache.load(hashes) if hashes is not None else None
+    frame = f"{frame_id} of {job.gt.root}"  # what a damaged entry's note names
+    gt = cache.load(hashes, frame) if hashes is not None else None
     if gt is not None:
         return gt
     contents = read_gt_bytes(job.gt, frame_id)
     hashes = gt_file_hashes(frame_id, contents)
-    gt = cache.load(hashes)
+    gt = cache.load(hashes, frame)
     if gt is None:
         gt = decode_ground_truth(job.gt, frame_id, contents, hashes)
         cache.store(gt)

@@ -30,14 +30,31 @@ class AdapterSpec:
     description: str
     factory: str  # "package.module:callable", called as factory(checkpoint=..., **options)
     checkpoints: tuple[str, ...] = ()  # official checkpoint file names it is meant for
+    # Official checkpoint name (one of ``checkpoints``) -> (size in bytes, sha256) as published or measured
+    # on the released file; a file of that name must match (adapters.checkpoint_files). Only verified values.
+    checkpoint_digests: dict[str, tuple[int, str]] = field(default_factory=dict)
     options: dict[str, str] = field(default_factory=dict)  # option name -> "default; meaning"
     needs_checkpoint: bool = False
     inputs: str = "monocular"  # or "stereo"
     source: str = "built-in"
 
+    def __post_init__(self) -> None:
+        for name, record in self.checkpoint_digests.items():
+            if name not in self.checkpoints:
+                raise ValueError(
+                    f"adapter {self.name!r}: digest of {name!r}, which is not one of its checkpoints"
+                )
+            size, sha256 = record
+            if not (isinstance(size, int) and size > 0 and isinstance(sha256, str) and len(sha256) == 64):
+                raise ValueError(
+                    f"adapter {self.name!r}: {name!r} needs (size > 0, 64-hex sha256), got {record!r}"
+                )
+            int(sha256, 16)
+
     def as_dict(self) -> dict[str, Any]:
         data = asdict(self)
         data["checkpoints"] = list(self.checkpoints)
+        data["checkpoint_digests"] = {k: list(v) for k, v in self.checkpoint_digests.items()}
         return data
 
 
@@ -54,7 +71,14 @@ def _load_entry_point(entry_point) -> list[AdapterSpec]:
         if not isinstance(spec, AdapterSpec):
             raise TypeError(f"entry point gave {type(spec).__name__}, expected AdapterSpec")
     return [
-        AdapterSpec(**{**spec.as_dict(), "checkpoints": spec.checkpoints, "source": entry_point.value})
+        AdapterSpec(
+            **{
+                **spec.as_dict(),
+                "checkpoints": spec.checkpoints,
+                "checkpoint_digests": spec.checkpoint_digests,
+                "source": entry_point.value,
+            }
+        )
         for spec in specs
     ]
 
@@ -97,6 +121,17 @@ def problems() -> list[str]:
     """Plugins that failed to load, one line each."""
     _discover()
     return list(_problems)
+
+
+def checkpoint_records() -> dict[str, tuple[int, str]]:
+    """Every official checkpoint whose size and sha256 an adapter spec records: name -> (size, sha256).
+
+    Built-in specs record none yet: no official file's hash has been verified here (see the README).
+    """
+    records: dict[str, tuple[int, str]] = {}
+    for spec in _discover().values():
+        records.update(spec.checkpoint_digests)
+    return records
 
 
 def get_spec(name: str) -> AdapterSpec:

@@ -151,6 +151,7 @@ class Runner:
     def __init__(self, config: RunnerConfig) -> None:
         self.config = config
         self.statuses: list[RunStatus] = []
+        self._checkpoint_sha: dict[Path, str] = {}  # verified before the runs (_verify_checkpoints)
 
     # -- planning ---------------------------------------------------------------------------------
     def plan(self, experiment: Experiment) -> list[tuple[Row, Run, Path | None, Path | None, str]]:
@@ -184,7 +185,9 @@ class Runner:
                         experiment.id, row.id, "-", row.adapter or "", "skipped", "published numbers only"
                     )
                 )
-        for row, run, checkpoint, data, why_not in self.plan(experiment):
+        planned = self.plan(experiment)
+        self._verify_checkpoints(planned)
+        for row, run, checkpoint, data, why_not in planned:
             if why_not:
                 statuses.append(RunStatus(experiment.id, row.id, run.name, run.adapter, "skipped", why_not))
                 continue
@@ -197,6 +200,15 @@ class Runner:
             )
         self.statuses += statuses
         return statuses
+
+    def _verify_checkpoints(self, planned) -> None:
+        """Check every checkpoint the runs will load (zip CRCs, official sha256) before any run starts,
+        so a damaged file stops the command with its name before anything is predicted or written."""
+        from adapters.checkpoint_files import verify_checkpoint
+
+        for _row, _run, checkpoint, _data, why_not in planned:
+            if checkpoint is not None and not why_not and checkpoint not in self._checkpoint_sha:
+                self._checkpoint_sha[checkpoint] = verify_checkpoint(checkpoint)
 
     def _frames(self, data: Path | EigenTestData) -> list[str]:
         from adapters.kitti_frames import list_frames
@@ -220,7 +232,9 @@ class Runner:
         self, experiment: Experiment, row: Row, run: Run, checkpoint: Path | None, data: Path | EigenTestData
     ) -> RunStatus:
         frames = self._frames(data)
-        checkpoint_sha = sha256_file(checkpoint) if checkpoint is not None else None
+        checkpoint_sha = None
+        if checkpoint is not None:
+            checkpoint_sha = self._checkpoint_sha.get(checkpoint) or sha256_file(checkpoint)
         # One prediction entry per (adapter, options, weights, version); each frame in it is reused only
         # while the hash of its input files is unchanged, so frame subsets and shards share the entry.
         prediction_key = _digest(

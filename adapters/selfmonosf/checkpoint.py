@@ -2,19 +2,22 @@
 
 Accepted layouts: the official ``CheckpointSaver`` file ``{'epoch': int, 'state_dict': {...}, <metrics>}``
 whose keys carry the ``_model.`` prefix of ``ModelAndLoss``, or a bare state dict (with or without the
-prefix). Files are read with ``torch.load(weights_only=True)``, so no code in a checkpoint is executed.
+prefix). Files are read with ``torch.load(weights_only=True)``, so no code in a checkpoint is executed, and
+only after :func:`adapters.checkpoint_files.read_verified` has checked them (zip CRC-32s, the official size
+and sha256 where the registry knows them): every model adapter loads its weights through this module.
 """
 
 from __future__ import annotations
 
+import io
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass
-from pathlib import Path
 
 import torch
 from torch import nn
 
-from bench.provenance import sha256_file
+from adapters.checkpoint_files import read_verified
 from metrics.errors import InputError
 
 MODEL_PREFIX = "_model."
@@ -41,15 +44,20 @@ class StoredState:
     layout: str
     epoch: int | None
     file_keys: dict[str, str]  # stripped key -> key as spelled in the file
+    sha256: str = ""  # of the file's bytes that were checked and loaded
 
 
-def read_state_dict(path: str | os.PathLike) -> StoredState:
-    """The tensors of a checkpoint file (official or bare layout), keys without the ``_model.`` prefix."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{path}: checkpoint not found")
+def read_state_dict(
+    path: str | os.PathLike, known: Mapping[str, tuple[int, str]] | None = None
+) -> StoredState:
+    """The tensors of a checkpoint file (official or bare layout), keys without the ``_model.`` prefix.
+
+    ``known``: official name -> (size, sha256) records to check the file against (default: the registry's).
+    """
+    verified = read_verified(path, known)
+    path = verified.path
     try:
-        data = torch.load(path, map_location="cpu", weights_only=True)
+        data = torch.load(io.BytesIO(verified.data), map_location="cpu", weights_only=True)
     except Exception as error:  # truncated zip, bad pickle, non-weights content: all mean "not a checkpoint"
         reason = str(error).splitlines()[0] if str(error) else error.__class__.__name__
         raise InputError(f"{path}: not a readable PyTorch checkpoint ({reason[:200]})") from None
@@ -70,7 +78,7 @@ def read_state_dict(path: str | os.PathLike) -> StoredState:
         key = str(key)
         name = key[len(MODEL_PREFIX) :] if key.startswith(MODEL_PREFIX) else key
         stripped[name], file_keys[name] = value, key
-    return StoredState(stripped, layout, epoch, file_keys)
+    return StoredState(stripped, layout, epoch, file_keys, verified.sha256)
 
 
 def check_state_dict(stored: StoredState, model: nn.Module, path: str | os.PathLike) -> None:
@@ -102,12 +110,14 @@ def _shape(tensor: torch.Tensor) -> str:
     return "x".join(map(str, tensor.shape)) or "scalar"
 
 
-def load_checkpoint(model: nn.Module, path: str | os.PathLike) -> CheckpointInfo:
-    """Load ``path`` into ``model`` after the strict check; returns its provenance."""
-    stored = read_state_dict(path)
+def load_checkpoint(
+    model: nn.Module, path: str | os.PathLike, known: Mapping[str, tuple[int, str]] | None = None
+) -> CheckpointInfo:
+    """Load ``path`` into ``model`` after the file checks and the strict key check; returns its provenance."""
+    stored = read_state_dict(path, known)
     check_state_dict(stored, model, path)
     model.load_state_dict(stored.tensors, strict=True)
-    return CheckpointInfo(str(path), sha256_file(path), stored.layout, stored.epoch)
+    return CheckpointInfo(str(path), stored.sha256, stored.layout, stored.epoch)
 
 
 def save_official(model: nn.Module, path: str | os.PathLike, epoch: int = 0) -> None:

@@ -17,12 +17,13 @@ import pytest
 
 def _metrics_of(source, what: str) -> dict:
     """A flat metrics dict from a path (result JSON or folder), a result document or a metrics dict."""
-    from bench.regression import load_metrics
+    from bench.regression import check_figures, load_metrics
 
     if isinstance(source, dict):
         inner = source.get("metrics", source)
         if not isinstance(inner, dict):
             raise TypeError(f"monosf_check: {what} has a non-dict 'metrics'")
+        check_figures(inner, f"monosf_check {what}")
         return inner
     return load_metrics(source)["metrics"]
 

@@ -59,6 +59,29 @@ def _is_number(value: object) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
+def check_figures(metrics: Mapping, source: str) -> None:
+    """Raise InputError unless every figure is a finite number or null.
+
+    A NaN or infinity cannot be compared (NaN is neither better nor worse; JSON has no such numbers, but
+    Python's reader accepts ``NaN``/``Infinity`` literals and overflows like ``1e999``): it is unreadable
+    input, never a pass. ``source`` names the file (or argument) in the message.
+    """
+    for name, value in metrics.items():
+        if value is None:
+            continue
+        if not _is_number(value):
+            raise InputError(
+                f"{source}: metric {name!r} is {type(value).__name__}, expected a number or null"
+            )
+        try:
+            finite = math.isfinite(float(value))
+        except OverflowError:  # an integer beyond float range
+            finite = False
+        if not finite:
+            shown = value if isinstance(value, float) else f"an integer of {len(str(abs(value)))} digits"
+            raise InputError(f"{source}: metric {name!r} is {shown}, expected a finite number or null")
+
+
 def compare_metrics(
     result: Mapping[str, float | None],
     baseline: Mapping[str, float | None],
@@ -71,6 +94,8 @@ def compare_metrics(
     ``tolerances`` maps metric name -> allowed worsening (>= 0, metric units); each name must be a metric of
     the baseline or the result, so that a typo cannot silently disable the gate.
     """
+    check_figures(result, "result")
+    check_figures(baseline, "baseline")
     tolerances = dict(tolerances or {})
     for name, tolerance in tolerances.items():
         if name not in baseline and name not in result:
@@ -108,9 +133,7 @@ def load_metrics(path: str | Path) -> dict:
     document = read_json(path)
     if not isinstance(document, dict) or not isinstance(document.get("metrics"), dict):
         raise InputError(f"{path}: no 'metrics' object (expected a monosf-bench result JSON)")
-    for name, value in document["metrics"].items():
-        if value is not None and not _is_number(value):
-            raise InputError(f"{path}: metric {name!r} is {type(value).__name__}, expected a number or null")
+    check_figures(document["metrics"], str(path))
     return document
 
 

@@ -26,11 +26,13 @@ import numpy as np
 
 from metrics import calib, kitti_png
 from metrics.depth import DepthPrediction, DepthProtocol, gt_depth_from_disparity
-from metrics.errors import InputError
+from metrics.errors import ARCHIVE_ERRORS, InputError
 from metrics.gt_depths_file import GtDepthsReader
 from metrics.kitti_raw import RawFrame, date_calib_path
 
 PREDICTION_FORMATS = ("auto", "npy", "png", "npz")
+# dtype kinds a depth or disparity may have: float, signed and unsigned int (not bool, complex, text, object)
+REAL_KINDS = "fiu"
 
 
 def _sha256(path: Path) -> str:
@@ -306,13 +308,20 @@ class NpzPredictions(PredictionSet):
         file, data = self._read(frame_id)
         try:
             with np.load(io.BytesIO(data), allow_pickle=False) as archive:
-                arrays = {key: archive[key] for key in ("depth", "disp_0") if key in archive.files}
-        except (ValueError, OSError, EOFError) as error:
-            raise InputError(f"{file}: not a readable .npz ({error})") from None
-        if not arrays:
-            raise InputError(f"{file}: no 'depth' or 'disp_0' array")
-        key, kind = ("depth", "depth") if "depth" in arrays else ("disp_0", "disparity")
-        values = arrays[key]
+                key = next((k for k in ("depth", "disp_0") if k in archive.files), None)
+                if key is None:
+                    raise InputError(f"{file}: no 'depth' or 'disp_0' array")
+                values = archive[key]
+        except InputError:
+            raise
+        except ARCHIVE_ERRORS as error:
+            reason = str(error).splitlines()[0] if str(error) else ""
+            raise InputError(f"{file}: not a readable .npz ({error.__class__.__name__}: {reason})") from None
+        kind = "depth" if key == "depth" else "disparity"
+        if values.dtype.kind not in REAL_KINDS:
+            raise InputError(
+                f"{file}: '{key}' has dtype {values.dtype}, expected real numbers (float or int)"
+            )
         if values.ndim != 2:
             raise InputError(f"{file}: '{key}' has shape {values.shape}, expected H x W")
         return DepthPrediction(values, kind)

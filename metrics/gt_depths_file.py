@@ -19,7 +19,7 @@ from typing import BinaryIO
 
 import numpy as np
 
-from metrics.errors import InputError
+from metrics.errors import ARCHIVE_ERRORS, InputError
 
 
 @dataclass(frozen=True)
@@ -80,7 +80,7 @@ def load_gt_depths(path: str | os.PathLike) -> GtDepths:
             fx = [float(v) for v in archive["fx"]] if "fx" in archive.files else None
     except InputError:
         raise
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, pickle.UnpicklingError) as error:
+    except (*ARCHIVE_ERRORS, pickle.UnpicklingError) as error:
         raise InputError(f"{path}: not a readable npz ({error.__class__.__name__}: {error})") from None
     if data.dtype == object:
         maps = [np.asarray(m) for m in data]
@@ -124,7 +124,7 @@ class GtDepthsReader:
                 self._shape, self._fortran, self._dtype = _read_header(member)
         except KeyError:
             raise InputError(f"{self.path}: no 'data' array (not a gt_depths.npz)") from None
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as error:
+        except ARCHIVE_ERRORS as error:
             raise InputError(
                 f"{self.path}: not a readable npz ({error.__class__.__name__}: {error})"
             ) from None
@@ -133,10 +133,15 @@ class GtDepthsReader:
             raise InputError(
                 f"{self.path}: 'data' is {self._shape} {self._dtype}, expected N x H x W floats or N maps"
             )
-        with np.load(self.path, allow_pickle=False) as archive:
-            self.frames = [str(f) for f in archive["frames"]] if "frames" in archive.files else None
-            self.depth_axis = str(archive["depth_axis"]) if "depth_axis" in archive.files else None
-            self.fx = [float(v) for v in archive["fx"]] if "fx" in archive.files else None
+        try:
+            with np.load(self.path, allow_pickle=False) as archive:
+                self.frames = [str(f) for f in archive["frames"]] if "frames" in archive.files else None
+                self.depth_axis = str(archive["depth_axis"]) if "depth_axis" in archive.files else None
+                self.fx = [float(v) for v in archive["fx"]] if "fx" in archive.files else None
+        except ARCHIVE_ERRORS as error:
+            raise InputError(
+                f"{self.path}: not a readable npz ({error.__class__.__name__}: {error})"
+            ) from None
         self._maps: list[np.ndarray] | None = None
         if not self.stacked:
             self._maps = load_gt_depths(self.path).maps
@@ -160,7 +165,9 @@ class GtDepthsReader:
                     if len(data) != size:
                         raise InputError(f"{self.path}: 'data' ends inside map {index}")
                     yield np.frombuffer(data, dtype=self._dtype).reshape(height, width)
-        except (OSError, zipfile.BadZipFile) as error:
+        except InputError:
+            raise
+        except ARCHIVE_ERRORS as error:
             raise InputError(
                 f"{self.path}: cannot read 'data' ({error.__class__.__name__}: {error})"
             ) from None

@@ -9,7 +9,7 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from metrics.errors import InputError
+from metrics.errors import ARCHIVE_ERRORS, InputError
 
 GT_MAPS = ("disp_noc_0", "disp_occ_0", "disp_noc_1", "disp_occ_1", "flow_noc", "flow_occ")
 OBJ_MAP = "obj_map"
@@ -91,7 +91,7 @@ class PredictionSource:
         if self.location.is_file() and self.location.suffix.lower() == ".zip":
             try:
                 self._zip = zipfile.ZipFile(self.location)
-            except zipfile.BadZipFile:
+            except ARCHIVE_ERRORS:
                 raise InputError(f"{self.location}: not a readable zip file") from None
             for member in self._zip.namelist():
                 parts = Path(member).parts
@@ -127,7 +127,11 @@ class PredictionSource:
 
     def read(self, folder: str, frame_id: str) -> bytes:
         if self._zip is not None:
-            return self._zip.read(self._members[f"{folder}/{frame_file(frame_id)}"])
+            try:
+                return self._zip.read(self._members[f"{folder}/{frame_file(frame_id)}"])
+            except ARCHIVE_ERRORS as error:  # bad CRC-32, broken deflate stream, truncated archive
+                reason = str(error).splitlines()[0] if str(error) else error.__class__.__name__
+                raise InputError(f"{self.label(folder, frame_id)}: damaged zip member ({reason})") from None
         return (self.location / folder / frame_file(frame_id)).read_bytes()
 
     def file_paths(self, frame_ids) -> list[Path] | None:
@@ -159,4 +163,7 @@ class PredictionSource:
     def __setstate__(self, state):
         self.__dict__.update(state)
         if self.location.is_file():
-            self._zip = zipfile.ZipFile(self.location)
+            try:
+                self._zip = zipfile.ZipFile(self.location)
+            except ARCHIVE_ERRORS:  # replaced or damaged since the parent opened it
+                raise InputError(f"{self.location}: not a readable zip file") from None

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from metrics.errors import InputError
+from metrics.errors import ARCHIVE_ERRORS, InputError
 
 SIDES = {"l": 2, "r": 3}
 _DATE = re.compile(r"^\d{4}_\d{2}_\d{2}$")
@@ -129,7 +129,7 @@ def read_proj_depth(path: str | os.PathLike) -> np.ndarray:
     try:
         with np.load(path) as archive:
             depth = archive["velodyne_depth"]
-    except (OSError, ValueError, KeyError) as error:
+    except (*ARCHIVE_ERRORS, KeyError) as error:
         raise InputError(f"{path}: not a projected-depth npz with 'velodyne_depth' ({error})") from None
     if depth.ndim != 2:
         raise InputError(f"{path}: velodyne_depth has shape {depth.shape}, expected H x W")

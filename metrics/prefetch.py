@@ -22,24 +22,36 @@ class _Failure:
 
 
 def prefetch(items: Iterable[T], depth: int = 4) -> Iterator[T]:
-    """Yield ``items`` in order while a daemon thread produces up to ``depth`` of them in advance."""
+    """Yield ``items`` in order while a daemon thread produces up to ``depth`` of them in advance.
+
+    Closing the stream (or leaving it by an exception) stops the producer and waits for it to finish
+    the item in hand: a thread still inside native code (zlib, OpenCV) when the interpreter exits is
+    what aborts a process with "terminate called without an active exception".
+    """
     buffer: queue.Queue = queue.Queue(maxsize=depth)
     stop = threading.Event()
+
+    def offer(item) -> bool:
+        while not stop.is_set():
+            try:
+                buffer.put(item, timeout=0.1)
+                return True
+            except queue.Full:
+                continue
+        return False
 
     def produce() -> None:
         try:
             for item in items:
-                while not stop.is_set():
-                    try:
-                        buffer.put(item, timeout=0.1)
-                        break
-                    except queue.Full:
-                        continue
-                if stop.is_set():
+                if not offer(item):
                     return
-            buffer.put(_DONE)
+            offer(_DONE)
         except BaseException as error:  # handed to the consumer, which re-raises it
-            buffer.put(_Failure(error))
+            offer(_Failure(error))
+        finally:
+            close = getattr(items, "close", None)
+            if close is not None:  # a generator holding open files: release them in this thread
+                close()
 
     worker = threading.Thread(target=produce, daemon=True, name="prefetch")
     worker.start()
@@ -53,3 +65,4 @@ def prefetch(items: Iterable[T], depth: int = 4) -> Iterator[T]:
             yield item
     finally:
         stop.set()
+        worker.join()

@@ -32,6 +32,19 @@ _FIXED = {
 }
 
 
+def known_metrics() -> list[str]:
+    """Every metric name :func:`direction` knows, in a stable order (for did-you-mean hints)."""
+    kitti = [
+        f"{m}-{region}{est}{noc}"
+        for m in ("D1", "D2", "Fl", "SF")
+        for region in ("bg", "fg", "all")
+        for est in ("", "-est")
+        for noc in ("", "-noc")
+    ]
+    density = [f"{m}-density{noc}" for m in ("D1", "D2", "Fl", "SF") for noc in ("", "-noc")]
+    return [*kitti, *density, *_FIXED]
+
+
 def direction(metric: str) -> str | None:
     """``"lower"`` or ``"higher"`` (which values are better), or None for a name the suite does not know."""
     if metric in _FIXED:

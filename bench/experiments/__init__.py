@@ -48,6 +48,7 @@ Every problem raises :class:`~metrics.errors.InputError` naming the file and the
 
 from __future__ import annotations
 
+import difflib
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -55,6 +56,7 @@ from pathlib import Path
 from typing import Any
 
 from adapters.reported.published import TABLE_NUMBERS, TABLES
+from metrics.directions import direction, known_metrics
 from metrics.errors import InputError
 
 DATASETS = {
@@ -223,6 +225,18 @@ def _known(value: str, vocabulary: dict[str, str], key: str, where: str) -> str:
     return value
 
 
+def _known_metric(metric: str, where: str) -> str:
+    """A column's metric must be one the suite writes; a typo would render as "--" in every row."""
+    if direction(metric) is not None:
+        return metric
+    close = difflib.get_close_matches(metric, known_metrics(), n=3, cutoff=0.6)
+    hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
+    raise InputError(
+        f"{where}: unknown metric {metric!r}{hint} (known: D1|D2|Fl|SF-bg|fg|all[-est][-noc], "
+        f"<X>-density[-noc], Fl-epe, runtime, abs_rel, sq_rel, rmse, rmse_log, a1, a2, a3)"
+    )
+
+
 def _string_dict(value: Any, key: str, where: str) -> dict[str, str]:
     table = _typed(value, key, where, dict)
     for item_key, item in table.items():
@@ -292,7 +306,7 @@ def _parse_column(table: Any, index: int, where: str) -> Column:
     where = f"{where}: columns[{index}]"
     table = _typed(table, "columns", where, dict)
     _no_unknown_keys(table, _COLUMN_KEYS, where)
-    metric = _require(table, "metric", where)
+    metric = _known_metric(_require(table, "metric", where), where)
     header = _require(table, "header", where)
     data = _optional(table, "data", where, str, None)
     if data is not None:
@@ -401,6 +415,11 @@ def load_experiment_file(path: str | Path) -> Experiment:
         text = path.read_text(encoding="utf-8")
     except OSError as error:
         raise InputError(f"{path}: cannot read ({error.strerror or error})") from None
+    except UnicodeDecodeError as error:  # TOML files are UTF-8 by definition
+        raise InputError(
+            f"{path}: not UTF-8 text (byte 0x{error.object[error.start]:02x} at offset {error.start}); "
+            "TOML files must be UTF-8"
+        ) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:

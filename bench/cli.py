@@ -11,6 +11,7 @@ import pkgutil
 import sys
 
 from bench import __version__, commands
+from bench.options import OneLineParser
 from metrics.errors import InputError
 
 
@@ -20,7 +21,7 @@ def _command_modules() -> list:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="monosf", description="Monocular scene flow benchmark suite.")
+    parser = OneLineParser(prog="monosf", description="Monocular scene flow benchmark suite.")
     parser.add_argument("--version", action="version", version=f"monosf-bench {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for module in _command_modules():

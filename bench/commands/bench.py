@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+from bench.options import positive_count
+
 NAME = "bench"
 HELP = "time adapters' full test-time forward on N pinned threads (median, IQR, stages, peak RSS, conv floor)"
 SCHEMA = "monosf-bench/runtime/1"
@@ -14,7 +16,7 @@ def add_arguments(parser) -> None:
         "adapters", nargs="+", metavar="ADAPTER", help="adapter name(s) (see `monosf adapters`)"
     )
     parser.add_argument("--checkpoint", help="checkpoint file for the model adapters")
-    parser.add_argument("--threads", type=int, default=2, help="compute threads (default: 2)")
+    parser.add_argument("--threads", type=positive_count, default=2, help="compute threads (default: 2)")
     parser.add_argument("--backend", choices=("torch", "onnx"), help="model backend, if the adapter has one")
     parser.add_argument(
         "--precision", choices=("fp32", "bf16"), help="model precision, if the adapter has one"
@@ -61,8 +63,6 @@ def add_arguments(parser) -> None:
 def _check(args) -> None:
     from metrics.errors import InputError
 
-    if args.threads < 1:
-        raise InputError(f"--threads {args.threads}: must be >= 1")
     if args.runs < 10:
         raise InputError(f"--runs {args.runs}: at least 10 timed runs are needed for a median and IQR")
     if args.warmup < 1:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from bench.options import positive_count
+
 NAME = "demo"
 HELP = (
     "generate a synthetic KITTI-format scene, run the baselines and the untrained reference model on it, "
@@ -24,7 +26,9 @@ def add_arguments(parser) -> None:
         default=3,
         help="frames the reference model predicts, the first being warm-up; 0 skips it (default: 3)",
     )
-    parser.add_argument("--threads", type=int, default=2, help="compute threads, pinned (default: 2)")
+    parser.add_argument(
+        "--threads", type=positive_count, default=2, help="compute threads, pinned (default: 2)"
+    )
     parser.add_argument("--seed", type=int, default=0, help="scene and weight seed (default: 0)")
 
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+from bench.options import positive_count
+
 NAME = "predict"
 HELP = "run an adapter on a KITTI 2015-style folder and write KITTI PNGs or npz predictions"
 
@@ -16,7 +18,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--format", choices=("kitti-png", "npz"), default="kitti-png")
     parser.add_argument("--set", action="append", metavar="KEY=VALUE", help="adapter option (repeatable)")
     parser.add_argument("--frames", help="frame numbers to run, e.g. 0-99,150 (default: all)")
-    parser.add_argument("--threads", type=int, default=None, help="compute threads (default: all cores)")
+    parser.add_argument(
+        "--threads", type=positive_count, default=None, help="compute threads (default: all cores)"
+    )
     parser.add_argument("--backend", choices=("torch", "onnx"), help="model backend, if the adapter has one")
     parser.add_argument(
         "--precision", choices=("fp32", "bf16"), help="model precision, if the adapter has one"

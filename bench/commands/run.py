@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from bench.options import positive_count
+
 NAME = "run"
 HELP = "run every row of an experiment that has data and weights here; cache, resume, shard"
 
@@ -29,7 +31,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--checkpoint-dir", help="folder with the official checkpoints (archive layout)")
     parser.add_argument("--results", default="results", help="results folder (default: results/)")
     parser.add_argument("--cache", help="cache folder (default: RESULTS/.cache)")
-    parser.add_argument("--threads", type=int, default=2, help="compute threads (default 2)")
+    parser.add_argument("--threads", type=positive_count, default=2, help="compute threads (default 2)")
     parser.add_argument(
         "--frames",
         help="restrict to these frame numbers, e.g. 0-19 (kitti-eigen-test: line positions in the split, from 0)",

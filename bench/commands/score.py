@@ -6,6 +6,8 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from bench.options import positive_count
+
 NAME = "score"
 HELP = "score disp_0/ disp_1/ flow/ predictions (folder or .zip) against KITTI 2015 scene-flow ground truth"
 
@@ -15,7 +17,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("pred_dir", metavar="PRED_DIR", help="folder (or .zip) with disp_0/ disp_1/ flow/")
     parser.add_argument("--out", required=True, metavar="OUT_DIR", help="result folder (written atomically)")
     parser.add_argument("--frames", help="frame numbers, e.g. 0-99,150 (default: every GT frame)")
-    parser.add_argument("--workers", type=int, default=1, help="processes decoding and scoring frames")
+    parser.add_argument(
+        "--workers", type=positive_count, default=1, help="processes decoding and scoring frames"
+    )
     parser.add_argument("--protocol", choices=("devkit", "selfmonosf"), default="devkit")
     parser.add_argument(
         "--gt-cache", metavar="DIR", help="cache of decoded GT, keyed by the GT files' hashes"
@@ -97,13 +101,10 @@ def run(args) -> int:
     from bench.frames import parse_frame_spec
     from bench.progress import ProgressBar
     from bench.score_outputs import write_score
-    from metrics.errors import InputError
     from metrics.kitti_folder import score_folder
     from metrics.kitti_layout import PredictionSource, open_ground_truth
     from reports import kitti_table
 
-    if args.workers < 1:
-        raise InputError(f"--workers {args.workers}: need at least 1")
     gt = open_ground_truth(args.gt_dir)
     pred = PredictionSource(args.pred_dir)
     frames = parse_frame_spec(args.frames, list(gt.frame_ids))

@@ -14,11 +14,10 @@ import os
 import re
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from adapters.base import FramePair
-from metrics import calib
+from metrics import calib, image_io
 from metrics.errors import InputError
 from metrics.kitti_raw import RawFrame, date_calib_path
 
@@ -37,14 +36,8 @@ def list_frames(data_dir: str | os.PathLike) -> list[str]:
 
 
 def read_rgb(path: str | os.PathLike) -> np.ndarray:
-    """An 8-bit image as H x W x 3 RGB."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{path}: file not found")
-    image = cv2.imdecode(np.fromfile(path, dtype=np.uint8), cv2.IMREAD_COLOR)
-    if image is None:
-        raise InputError(f"{path}: not a readable image")
-    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+    """An 8-bit image as H x W x 3 RGB (any format OpenCV reads; a bad file is one InputError line)."""
+    return image_io.read_rgb(path)
 
 
 def load_pair(data_dir: str | os.PathLike, frame_id: str, right: bool = False) -> FramePair:

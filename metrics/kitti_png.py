@@ -19,7 +19,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from metrics import png_fast
+from metrics import image_io, png_fast
 from metrics.errors import InputError
 
 PathLike = str | os.PathLike
@@ -38,25 +38,24 @@ def _decode_samples(
 
     Returns the samples with channels in the file's order (R, G, B), in any byte order (the fast
     decoder of :mod:`metrics.png_fast` hands over big-endian views; convert with ``astype``).
-    ``fast=False`` goes straight to OpenCV: for files known to use filters the fast path does not handle.
+    ``fast=False`` leaves the unfiltering to OpenCV even where numpy could do it (the values are the same).
+    Every file OpenCV accepts gives OpenCV's values; every other file an InputError naming it, with no
+    decoder line on stderr (see :mod:`metrics.image_io`).
     """
     if isinstance(source, bytes | bytearray):
         label = name or "<bytes>"
         data = bytes(source)
+        if not data:
+            raise InputError(f"{label}: empty file")
     else:
-        path = Path(source)
-        label = name or str(path)
-        if not path.is_file():
-            raise InputError(f"{label}: file not found")
-        data = path.read_bytes()
-    if not data:
-        raise InputError(f"{label}: empty file")
-    stored = png_fast.decode_png16_be(data) if fast else None
-    if stored is not None:
-        return stored, label
-    image = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
-    if image is None:
-        raise InputError(f"{label}: not a readable PNG (corrupt or truncated)")
+        label = name or str(Path(source))
+        data = image_io.read_bytes(source, label)
+    scanlines = png_fast.inflate(data)
+    if fast and scanlines is not None:
+        stored = png_fast.unfilter16(scanlines)
+        if stored is not None:
+            return stored, label
+    image = image_io.decode(data, cv2.IMREAD_UNCHANGED, label, what="PNG", scanlines=scanlines)
     if image.ndim == 3:
         image = image[..., ::-1]  # OpenCV's B, G, R (, A) back to the file's order
     return image, label
@@ -69,6 +68,12 @@ def _decode(source: PathLike | bytes, name: str | None = None, fast: bool = True
         image = image[..., ::-1]
     native = image.dtype.newbyteorder("=")
     return np.ascontiguousarray(image, dtype=native), label
+
+
+def read_png(source: PathLike | bytes, name: str | None = None) -> np.ndarray:
+    """Any PNG exactly as ``cv2.imread(path, cv2.IMREAD_UNCHANGED)`` returns it (native byte order, B, G, R),
+    or an InputError naming the file where OpenCV refuses it."""
+    return _decode(source, name)[0]
 
 
 def _describe(image: np.ndarray) -> str:

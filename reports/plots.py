@@ -20,14 +20,13 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-import cv2
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from bench.json_input import read_json
 from bench.score_outputs import load_result
-from metrics import kitti_png
+from metrics import image_io, kitti_png
 from metrics.errors import InputError
 from metrics.kitti_folder import FolderScore
 from metrics.kitti_layout import PredictionSource, frame_file
@@ -182,10 +181,7 @@ def plot_outlier_histograms(results: list[ScoreResult], path: str | os.PathLike)
 
 
 def _read_rgb(path: Path) -> np.ndarray:
-    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
-    if image is None:
-        raise InputError(f"{path}: not a readable image")
-    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+    return image_io.read_rgb(path)
 
 
 def _input_image(result: ScoreResult, frame_id: str) -> np.ndarray | None:

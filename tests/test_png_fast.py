@@ -159,8 +159,8 @@ def test_too_much_image_data_is_left_to_opencv(rng):
     assert decode_png16_be(long) is None
 
 
-def test_adaptive_filter_files_are_refused_from_their_first_rows(rng):
-    """Paeth in row 1 of 40: refused after inflating the first rows, and OpenCV decodes the file."""
+def test_adaptive_filter_files_are_unfiltered_by_opencv(rng):
+    """Paeth in row 1 of 40: not for the numpy path; OpenCV unfilters the re-wrapped scanlines."""
     image = rng.integers(0, 65536, size=(40, 8), dtype=np.uint16)
     height, width = image.shape
     stored = image.astype(">u2").tobytes()

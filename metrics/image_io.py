@@ -49,6 +49,7 @@ _OPENCV = (
     re.compile(rb"^\[ ?(?:FATAL|ERROR|WARN|INFO|DEBUG|VERBOSE):[^\]]*\] (?:\S+ ){0,3}?\S+:\d+ \S+ (.*)$"),
     re.compile(rb"^\[ ?(?:FATAL|ERROR|WARN|INFO|DEBUG|VERBOSE):[^\]]*\] (.*)$"),  # any other OpenCV log line
 )
+_CV_LOCATION = re.compile(r"OpenCV\([^)]*\) \S+:\d+: error: ")
 _MAX_REASONS = 3
 _UNSET: object = object()
 
@@ -95,14 +96,18 @@ def quietly(call: Callable[[], T]) -> tuple[T | None, BaseException | None, list
             os.close(saved)
     reasons: list[str] = []
     passed_on: list[bytes] = []
+    after_decoder_line = False
     for line in captured.splitlines(keepends=True):
         text = line.rstrip(b"\r\n")
         if match := _LIBPNG.match(text):
-            reasons.append("libpng: " + match.group(1).decode("utf-8", "replace").strip())
+            reasons.append("libpng: " + _tidy(match.group(1)))
         elif match := (_OPENCV[0].match(text) or _OPENCV[1].match(text)):
-            reasons.append("OpenCV: " + match.group(1).decode("utf-8", "replace").strip())
-        else:
+            reasons.append("OpenCV: " + _tidy(match.group(1)))
+        elif not (after_decoder_line and not text.strip()):  # an OpenCV message ends with an empty line
             passed_on.append(line)
+            after_decoder_line = False
+            continue
+        after_decoder_line = True
     if passed_on:
         try:
             _write_all(2, b"".join(passed_on))
@@ -111,11 +116,16 @@ def quietly(call: Callable[[], T]) -> tuple[T | None, BaseException | None, list
     return result, error, reasons
 
 
+def _tidy(message: bytes | str) -> str:
+    """A decoder message without OpenCV's "OpenCV(5.1.0) /path/file.cpp:80: error: " location prefixes."""
+    text = message.decode("utf-8", "replace") if isinstance(message, bytes) else message
+    return " ".join(_CV_LOCATION.sub("", text).split())
+
+
 def _reason(messages: list[str], error: BaseException | None, fallback: str) -> str:
     """One line from the decoder's messages: "libpng: A; B" (the first few, the source named once)."""
     if error is not None:
-        last = str(error).strip().splitlines()[-1] if str(error).strip() else type(error).__name__
-        messages = [*messages, "OpenCV: " + last.split("error: ", 1)[-1]]
+        messages = [*messages, "OpenCV: " + (_tidy(str(error)) or type(error).__name__)]
     parts, source = [], None
     for message in dict.fromkeys(messages):  # distinct, in order
         origin, text = message.split(": ", 1)
@@ -152,7 +162,12 @@ def decode(
         if scanlines is _UNSET:
             scanlines = png_fast.inflate(data)
         if isinstance(scanlines, png_fast.Scanlines):
-            image = _imdecode(png_fast.stored_png(scanlines), flags)
+            try:
+                image = _imdecode(png_fast.stored_png(scanlines), flags)
+            except (
+                cv2.error
+            ) as error:  # OpenCV's own limits (OPENCV_IO_MAX_IMAGE_PIXELS): raised, not printed
+                raise InputError(f"{label}: not a readable PNG ({_reason([], error, '')})") from None
             if image is None:  # cannot happen for a checked file; said plainly if it ever does
                 raise InputError(f"{label}: not a readable PNG (OpenCV refused a checked file)")
             return image

@@ -14,9 +14,10 @@ one-line error. Two paths keep them quiet:
   lock, so a child never starts with stderr redirected.
 
 OpenCV alone decides what the second kind of file holds or why it is refused, so the suite accepts exactly
-the files ``cv2.imread`` accepts, with the same pixels. A header claiming more pixels than the file can
-hold is refused before OpenCV allocates the image; every error is an :class:`~metrics.errors.InputError`
-(picklable, so it crosses from scoring worker processes unchanged).
+the files ``cv2.imread`` accepts, with the same pixels. A chunk claiming more bytes than the file holds,
+or a header claiming more pixels than it can hold, is refused before OpenCV allocates what they declare
+(:func:`metrics.png_fast.refusal`); every error is an :class:`~metrics.errors.InputError` (picklable, so it
+crosses from scoring worker processes unchanged).
 """
 
 from __future__ import annotations
@@ -157,8 +158,8 @@ def decode(
         raise InputError(f"{label}: empty file")
     is_png = bytes(data[:8]) == png_fast.SIGNATURE
     if is_png:
-        if (impossible := png_fast.impossible_size(data)) is not None:
-            raise InputError(f"{label}: not a readable PNG ({impossible})")
+        if (certain := png_fast.refusal(data)) is not None:
+            raise InputError(f"{label}: not a readable PNG (corrupt or truncated; {certain})")
         if scanlines is _UNSET:
             scanlines = png_fast.inflate(data)
         if isinstance(scanlines, png_fast.Scanlines):

@@ -114,18 +114,28 @@ def read_header(data: bytes) -> Header | None:
     return Header(width, height, depth, colour, interlace)
 
 
-def impossible_size(data: bytes) -> str | None:
-    """Why ``data`` cannot be a complete PNG because its header claims more pixels than it can hold, or None.
+def refusal(data: bytes) -> str | None:
+    """Why OpenCV is certain to refuse a PNG, found without decoding it (None: no such reason).
 
-    Such a file is refused before any decoder allocates the image its header describes (OpenCV would
-    allocate it, then fail on the missing data, or refuse it as too large).
+    Two reasons, both checked so that no decoder allocates what a damaged header declares: a chunk before
+    IEND whose length runs past the end of the file (OpenCV reads such a chunk into memory before finding
+    out: 2 GB for a tEXt claiming 2 GB), and a header claiming more pixels than the file can hold (OpenCV
+    allocates the image, then fails on the missing data, or refuses it as too large). libpng reads every
+    chunk up to IEND, so a file with either flaw can never decode.
     """
+    pos = len(SIGNATURE)
+    while pos + 8 <= len(data):
+        length, kind = struct.unpack_from(">I4s", data, pos)
+        if length > 0x7FFFFFFF or pos + 12 + length > len(data):
+            name = kind.decode("latin-1") if kind.isalpha() else repr(kind)
+            return f"truncated: its {name} chunk at byte {pos} claims {length} bytes, the file ends first"
+        if kind == b"IEND":
+            break
+        pos += 12 + length
     header = read_header(data)
     if header is None or header.raw_size <= MAX_DEFLATE_RATIO * len(data):
         return None
-    return (
-        f"its header claims {header.width}x{header.height} pixels, more than its {len(data)} bytes can hold"
-    )
+    return f"its header claims {header.width}x{header.height} pixels, more than its {len(data)} bytes can hold"
 
 
 def iter_chunks(data: bytes):
@@ -257,7 +267,7 @@ def layout(data: bytes) -> Layout | None:
         pos = end
     compressed = sum(len(part) for part in idat)
     if header.raw_size > MAX_DEFLATE_RATIO * compressed:
-        return None  # cannot hold the image: refused by the caller (impossible_size) before any allocation
+        return None  # cannot hold the image: refused by the caller (see refusal) before any allocation
     return Layout(header, tuple(idat), idat_start, idat_end)
 
 

@@ -222,6 +222,14 @@ def bad_chunk_length(rng, image):
     return bytes(data)
 
 
+def oversized_chunk_length(rng, image):
+    """An ancillary or critical chunk whose length field claims more than the file holds."""
+    data = bytearray(w.build(image))
+    offset, kind, _ = w.chunks(bytes(data))[int(rng.integers(1, len(w.chunks(bytes(data)))))]
+    struct.pack_into(">I", data, offset, int(rng.choice([len(data), 2**20, 2**31 - 16])))
+    return bytes(data)
+
+
 def palette_trouble(rng, image):
     if image.colour != 3:
         image = w.random_image(rng, 3, int(rng.choice(DEPTHS[3])))
@@ -257,6 +265,7 @@ MUTATIONS = {
     small_window: 15,
     lying_window: 15,
     bad_chunk_length: 10,
+    oversized_chunk_length: 10,
     palette_trouble: 15,
 }
 

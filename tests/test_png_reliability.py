@@ -164,9 +164,28 @@ def test_isal_errors_are_caught_as_the_decoders_own_class():
 def test_an_oversized_header_is_refused_before_opencv_allocates_it():
     """30000 x 30000 x 3 x 16 bit = 5.4 GB, inside OpenCV's pixel limit: OpenCV would allocate it first."""
     data = w.replace_chunk(_flow_png(), 8, b"IHDR", struct.pack(">II", 30_000, 30_000) + _flow_png()[24:29])
-    assert png_fast.impossible_size(data) is not None
+    assert png_fast.refusal(data) is not None
     with pytest.raises(InputError, match="claims 30000x30000 pixels, more than its"):
         kitti_png.read_flow_rgb(data, "big.png")
+
+
+def test_a_chunk_claiming_2_gb_is_refused_without_allocating_it(tmp_path):
+    """OpenCV reads a chunk before IDAT into memory at its declared length (2 GB touched for this tEXt):
+    the suite refuses the file first. Peak RSS of a fresh process stays far below the declared size."""
+    data = _disparity_png(4, 4)[:33] + struct.pack(">I", 0x7FFFFFF0) + b"tEXt" + b"x" * 64
+    path = tmp_path / "long.png"
+    path.write_bytes(data)
+    code = (
+        "import resource, sys\nfrom metrics import kitti_png\nfrom metrics.errors import InputError\n"
+        "before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
+        "try:\n    kitti_png.read_disparity_raw(sys.argv[1])\nexcept InputError as e:\n    print(e)\n"
+        "print((resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) // 1024)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, cwd=REPO)
+    message, grown_mb = done.stdout.strip().splitlines()
+    assert done.returncode == 0 and done.stderr == "", done.stderr
+    assert message.startswith(f"{path}: not a readable PNG") and "tEXt chunk" in message, message
+    assert int(grown_mb) < 100, f"{grown_mb} MB allocated"
 
 
 def test_opencvs_own_size_limit_is_one_line_too(tmp_path):

@@ -135,7 +135,9 @@ def refusal(data: bytes) -> str | None:
     header = read_header(data)
     if header is None or header.raw_size <= MAX_DEFLATE_RATIO * len(data):
         return None
-    return f"its header claims {header.width}x{header.height} pixels, more than its {len(data)} bytes can hold"
+    return (
+        f"its header claims {header.width}x{header.height} pixels, more than its {len(data)} bytes can hold"
+    )
 
 
 def iter_chunks(data: bytes):

@@ -19,22 +19,28 @@ FORMATS = ("kitti-png", "npz")
 
 
 def write_prediction(
-    out_dir: str | os.PathLike, frame_id: str, prediction: Prediction, fmt: str
+    out_dir: str | os.PathLike,
+    frame_id: str,
+    prediction: Prediction,
+    fmt: str,
+    shown_as: str | os.PathLike | None = None,
 ) -> list[Path]:
-    """Write one frame's arrays; returns the files written."""
+    """Write one frame's arrays; returns the files written. ``shown_as`` is the folder that warnings name
+    (clipped values) when ``out_dir`` is a staging folder that becomes it; default ``out_dir``."""
     out_dir = Path(out_dir)
+    shown = Path(shown_as) if shown_as is not None else out_dir
     written = []
     if fmt == "kitti-png":
         for name in ("disp_0", "disp_1"):
             value = getattr(prediction, name)
             if value is not None:
-                path = out_dir / name / f"{frame_id}_10.png"
-                kitti_png.write_disparity(path, value)
-                written.append(path)
+                rel = Path(name) / f"{frame_id}_10.png"
+                kitti_png.write_disparity(out_dir / rel, value, name=str(shown / rel))
+                written.append(out_dir / rel)
         if prediction.flow is not None:
-            path = out_dir / "flow" / f"{frame_id}_10.png"
-            kitti_png.write_flow(path, prediction.flow)
-            written.append(path)
+            rel = Path("flow") / f"{frame_id}_10.png"
+            kitti_png.write_flow(out_dir / rel, prediction.flow, name=str(shown / rel))
+            written.append(out_dir / rel)
     elif fmt == "npz":
         path = out_dir / f"{frame_id}_10.npz"
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -44,6 +44,7 @@ import cv2
 import numpy as np
 
 from bench.atomic import atomic_output_dir
+from bench.output_paths import claim_output_dir
 from metrics import kitti_png
 from metrics.errors import InputError
 
@@ -61,6 +62,7 @@ GROUND_NEAR_M, GROUND_FAR_M = -5.0, 90.0
 SKY = -1
 GROUND = 0
 HIT_EPS = 1e-9
+PRODUCER = "bench.synthetic_scene"  # the marker's written_by of the datasets it writes
 VISIBILITY_RTOL = 1e-6
 MIN_DEPTH_M = 0.1
 
@@ -448,8 +450,17 @@ def _write_rgb(path: Path, rgb: np.ndarray) -> None:
     buffer.tofile(path)
 
 
-def write_frame(out: Path, frame_id: str, scene: Scene, height: int, width: int, supersample: int) -> None:
-    """Images, GT maps and calibration of one frame pair under ``out``."""
+def write_frame(
+    out: Path,
+    frame_id: str,
+    scene: Scene,
+    height: int,
+    width: int,
+    supersample: int,
+    shown_as: Path | None = None,
+) -> None:
+    """Images, GT maps and calibration of one frame pair under ``out`` (a staging folder that becomes
+    ``shown_as``: the folder that warnings name)."""
     k = intrinsics_for_size(height, width)
     for folder, right in (("image_2", False), ("image_3", True)):
         for suffix, time in (("10", 0), ("11", 1)):
@@ -459,12 +470,16 @@ def write_frame(out: Path, frame_id: str, scene: Scene, height: int, width: int,
             )
     gt = ground_truth(scene, k, height, width)
     name = f"{frame_id}_10.png"
-    kitti_png.write_disparity(out / "disp_occ_0" / name, gt.disp_0, gt.occ)
-    kitti_png.write_disparity(out / "disp_noc_0" / name, gt.disp_0, gt.noc_disp_0)
-    kitti_png.write_disparity(out / "disp_occ_1" / name, gt.disp_1, gt.occ)
-    kitti_png.write_disparity(out / "disp_noc_1" / name, gt.disp_1, gt.noc_disp_1)
-    kitti_png.write_flow(out / "flow_occ" / name, gt.flow, gt.occ)
-    kitti_png.write_flow(out / "flow_noc" / name, gt.flow, gt.noc_flow)
+    shown = shown_as if shown_as is not None else out
+    for folder, disparity, valid in (
+        ("disp_occ_0", gt.disp_0, gt.occ),
+        ("disp_noc_0", gt.disp_0, gt.noc_disp_0),
+        ("disp_occ_1", gt.disp_1, gt.occ),
+        ("disp_noc_1", gt.disp_1, gt.noc_disp_1),
+    ):
+        kitti_png.write_disparity(out / folder / name, disparity, valid, name=str(shown / folder / name))
+    for folder, valid in (("flow_occ", gt.occ), ("flow_noc", gt.noc_flow)):
+        kitti_png.write_flow(out / folder / name, gt.flow, valid, name=str(shown / folder / name))
     kitti_png.write_obj_map(out / "obj_map" / name, gt.obj_map)
     (out / "calib_cam_to_cam").mkdir(parents=True, exist_ok=True)
     (out / "calib_cam_to_cam" / f"{frame_id}.txt").write_text(calib_text(k, height, width, scene.baseline_m))
@@ -493,11 +508,12 @@ def make_scene_flow_dataset(
         )
     frame_ids = [f"{i:06d}" for i in range(n_frames)]
     scenes = []
-    with atomic_output_dir(out_dir) as staging:
+    claim = claim_output_dir(out_dir, PRODUCER, option="", announce=False)
+    with atomic_output_dir(claim) as staging:
         for i, frame_id in enumerate(frame_ids):
             rng = np.random.default_rng([seed, i])
             scene = random_scene(rng, n_boxes=n_boxes, texture_seed=int(rng.integers(2**31)))
-            write_frame(staging, frame_id, scene, height, width, supersample)
+            write_frame(staging, frame_id, scene, height, width, supersample, Path(out_dir))
             scenes.append({"frame": frame_id, **scene.as_dict()})
         info = {
             "generator": "bench.synthetic_scene.make_scene_flow_dataset",

@@ -198,14 +198,19 @@ def encode_flow(flow: np.ndarray, valid: np.ndarray | None = None, name: str = "
     return out
 
 
-def write_disparity(path: PathLike, disparity: np.ndarray, valid: np.ndarray | None = None) -> None:
-    """Write a KITTI disparity PNG (see :func:`encode_disparity`)."""
-    _write(path, encode_disparity(disparity, valid, name=str(path)))
+def write_disparity(
+    path: PathLike, disparity: np.ndarray, valid: np.ndarray | None = None, name: str | None = None
+) -> None:
+    """Write a KITTI disparity PNG (see :func:`encode_disparity`); ``name`` is the path warnings show
+    (default ``path``: give the final path when ``path`` is in a staging folder)."""
+    _write(path, encode_disparity(disparity, valid, name=name or str(path)))
 
 
-def write_flow(path: PathLike, flow: np.ndarray, valid: np.ndarray | None = None) -> None:
-    """Write a KITTI flow PNG (see :func:`encode_flow`)."""
-    _write(path, encode_flow(flow, valid, name=str(path)))
+def write_flow(
+    path: PathLike, flow: np.ndarray, valid: np.ndarray | None = None, name: str | None = None
+) -> None:
+    """Write a KITTI flow PNG (see :func:`encode_flow`); ``name`` as for :func:`write_disparity`."""
+    _write(path, encode_flow(flow, valid, name=name or str(path)))
 
 
 def write_obj_map(path: PathLike, obj_map: np.ndarray) -> None:

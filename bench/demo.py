@@ -19,8 +19,10 @@ Output folder::
     OUT/tables/accuracy.{md,tex}, runtime.{md,tex}
     OUT/plots/*.png
 
-The folder is rebuilt from scratch on every run (runtimes are measured in that run); it carries a marker
-file, and a folder without it is never deleted. A failed run removes what it wrote.
+The folder is rebuilt from scratch on every run (runtimes are measured in that run), in place (its files
+record their own paths), by the rules of :mod:`bench.output_paths`: it carries the output marker, only an
+earlier demo folder is replaced (it is set aside until the new one is complete), anything else is refused.
+A failed run removes what it wrote and puts the earlier demo back.
 """
 
 from __future__ import annotations
@@ -28,18 +30,21 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import json
-import shutil
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
+from bench.atomic import output_dir_in_place
 from bench.experiments import Experiment, Row, load_experiment_file
+from bench.output_paths import MARKER as MARKER  # re-exported: what marks a demo folder
+from bench.output_paths import claim_output_dir
 from metrics.errors import InputError
 
 UNTRAINED = "untrained: runtime only"
 UNTRAINED_GROUP = "untrained"
-MARKER = ".monosf-demo"
+PRODUCER = "monosf demo"
+LEGACY_MARKER = ".monosf-demo"  # what demo folders carried before the common output marker
 DATASET = "synthetic"
 DATA_PLACEHOLDER = "{data}"
 # Rows whose error-map and flow figures are drawn (the others get the outlier and runtime figures only).
@@ -106,23 +111,21 @@ def write_untrained_checkpoint(path: Path, seed: int) -> Path:
     return path
 
 
+def _legacy_demo(folder: Path) -> bool:
+    return (folder / LEGACY_MARKER).is_file()
+
+
+def claim_demo_dir(out: Path):
+    """The claim of a demo folder (:mod:`bench.output_paths`): an earlier demo is replaced, anything else refused."""
+    return claim_output_dir(out, PRODUCER, legacy=_legacy_demo)
+
+
 @contextlib.contextmanager
 def fresh_output_dir(out: Path) -> Iterator[Path]:
     """An empty ``out`` marked as a demo folder; a previous demo there is replaced, anything else refused.
-    On failure the folder is removed, so no half-written demo remains."""
-    if out.exists():
-        if not out.is_dir():
-            raise InputError(f"{out}: exists and is not a folder")
-        if any(out.iterdir()) and not (out / MARKER).is_file():
-            raise InputError(f"{out}: not empty and not a `monosf demo` folder; give another --out")
-        shutil.rmtree(out)
-    out.mkdir(parents=True)
-    (out / MARKER).write_text("written by `monosf demo`; the next demo run replaces this folder\n")
-    try:
-        yield out
-    except BaseException:
-        shutil.rmtree(out, ignore_errors=True)
-        raise
+    On failure the folder is removed (and an earlier demo put back), so no half-written demo remains."""
+    with output_dir_in_place(claim_demo_dir(out)) as folder:
+        yield folder
 
 
 def _check(config: DemoConfig) -> None:

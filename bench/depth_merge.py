@@ -11,11 +11,16 @@ import csv
 import json
 from pathlib import Path
 
+from bench.output_paths import legacy_layout
 from metrics.depth import METRIC_NAMES, mean_errors
 from metrics.depth_scoring import scale_ratio_summary
 from metrics.errors import InputError
 
 SCHEMA = "monosf-bench/depth/1"
+# A depth result folder written before output markers existed (bench.output_paths).
+LEGACY_LAYOUT = legacy_layout(
+    "metrics.json", SCHEMA, ("metrics.json", "per_frame.csv", "table.md", "table.tex")
+)
 
 
 def _read(result_dir: Path) -> tuple[dict, list[dict]]:

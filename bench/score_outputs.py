@@ -7,6 +7,8 @@ OUT/metrics.json                            figures (percent), counts, per-frame
 OUT/per_frame.csv                           one row per frame: every count and rate
 OUT/table.md, OUT/table.tex                 the KITTI-style summary
 OUT/inputs.sha256                           sha256 of every input file (``sha256sum -c`` format)
+OUT/error_maps/                             with --error-maps: error and colour images
+OUT/.monosf-output.json                     the marker of bench.output_paths: who wrote the folder, its files
 ```
 """
 
@@ -18,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bench.output_paths import legacy_layout
 from bench.provenance import digest_of_hashes, environment
 from metrics import devkit_files, kitti
 from metrics.errors import InputError
@@ -25,6 +28,12 @@ from metrics.kitti_folder import PROTOCOL_CARDS, FolderScore
 from reports import kitti_table
 
 SCHEMA = "monosf-bench/kitti-scene-flow/1"
+# A result folder written before output markers existed (bench.output_paths): replaced like a marked one.
+LEGACY_LAYOUT = legacy_layout(
+    "metrics.json",
+    SCHEMA,
+    ("devkit", "metrics.json", "per_frame.csv", "table.md", "table.tex", "inputs.sha256", "error_maps"),
+)
 
 
 def result_document(score: FolderScore, sources: dict[str, str]) -> dict:

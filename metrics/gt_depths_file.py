@@ -61,6 +61,19 @@ def save_gt_depths(
     np.savez_compressed(target, **arrays)
 
 
+WRITTEN_MEMBERS = frozenset({"data.npy", "frames.npy", "depth_axis.npy", "fx.npy"})
+
+
+def is_suite_export(path: str | os.PathLike) -> bool:
+    """Whether ``path`` is a ``gt_depths.npz`` as ``monosf gt-depth`` writes it (exactly the four arrays of the
+    module docstring), which ``monosf gt-depth`` may replace; monodepth2's own file has ``data`` only."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            return set(archive.namelist()) == WRITTEN_MEMBERS
+    except (OSError, zipfile.BadZipFile, ValueError):
+        return False
+
+
 def load_gt_depths(path: str | os.PathLike) -> GtDepths:
     """Read a ``gt_depths.npz`` the way monodepth2 does, plus the metadata when present."""
     path = Path(path)

@@ -207,7 +207,7 @@ def test_predict_npz_disparities_score_like_the_pngs(capsys, tmp_path):
         )
     results = []
     for pred in (pngs, npz):
-        out = tmp_path / pred.name
+        out = tmp_path / f"score-{pred.name}"  # beside the predictions: --out PRED is refused
         assert (
             _run(capsys, "score-depth", _training(), pred, "--protocol", "kitti-2015", "--out", out)[0] == 0
         )

@@ -15,6 +15,7 @@ import pytest
 from adapters import registry
 from bench.cli import main
 from bench.example_data import write_example
+from bench.output_paths import MARKER
 from metrics.errors import InputError
 
 PLUGIN = Path(__file__).parent / "plugin_example"
@@ -89,7 +90,7 @@ def test_installed_plugin_is_discovered_listed_and_runs_end_to_end(plugin_site, 
         str(out),
     ]
     assert main([*args, "--set", "u=2.5", "--set", "v=-1"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["flow", "prediction_info.json"]
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "flow", "prediction_info.json"]
     assert main(["score", str(gt), str(out), "--out", str(tmp_path / "score"), "--quiet"]) == 0
     metrics = json.loads((tmp_path / "score" / "metrics.json").read_text())["metrics"]
     assert set(k.split("-")[0] for k in metrics) == {"Fl"}

@@ -13,6 +13,7 @@ import pytest
 
 from bench.cli import main
 from bench.example_data import write_example
+from bench.output_paths import MARKER, read_marker
 from metrics import kitti_png
 from metrics.outliers import disparity_outliers
 
@@ -108,7 +109,10 @@ def test_shards_merge_into_the_single_run_byte_for_byte(example):
     merged = sorted(p.relative_to(tmp / "merged") for p in (tmp / "merged").rglob("*") if p.is_file())
     assert produced == merged
     for rel in produced:
-        assert (tmp / "merged" / rel).read_bytes() == (tmp / "all" / rel).read_bytes(), rel
+        if rel.name != MARKER:  # the output marker names the command that wrote the folder
+            assert (tmp / "merged" / rel).read_bytes() == (tmp / "all" / rel).read_bytes(), rel
+    assert read_marker(tmp / "merged")["written_by"] == "monosf merge"
+    assert read_marker(tmp / "merged")["files"] == read_marker(tmp / "all")["files"]
 
 
 def test_merge_rejects_overlapping_shards(example, capsys):

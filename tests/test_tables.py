@@ -12,6 +12,7 @@ import pytest
 from adapters.reported.published import parse_published
 from bench.cli import main
 from bench.experiments import load_all, load_experiment, load_experiment_file
+from bench.output_paths import MARKER
 from metrics.errors import InputError
 from reports.results_folder import load_results
 from reports.tables import build_table, tex_escape, to_latex, to_markdown
@@ -197,7 +198,7 @@ def test_tex_escape():
 def test_tables_command_writes_files(tmp_path, capsys):
     out = tmp_path / "tables"
     assert main(["tables", "--table", "6", "--format", "both", "--out", str(out)]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["table6.md", "table6.tex"]
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "table6.md", "table6.tex"]
     assert r"\textbf{4.853}" in (out / "table6.tex").read_text()
     assert main(["tables", "--table", "all", "--format", "md"]) == 0
     printed = capsys.readouterr().out

@@ -52,6 +52,18 @@ def example_inputs() -> tuple[torch.Tensor, ...]:
     return image, image.clone(), k, k.clone()
 
 
+def is_suite_export(path: str | os.PathLike) -> bool:
+    """Whether ``path`` is an ONNX model this module wrote (its metadata names :data:`GRAPH_KIND`): what
+    ``monosf export-onnx`` may replace. The metadata is the marker, so no sidecar file is needed."""
+    import onnx
+
+    try:
+        model = onnx.load(os.fspath(path), load_external_data=False)
+    except Exception:  # noqa: BLE001 - any file onnx cannot parse is not ours
+        return False
+    return any(p.key == META_KIND and p.value == GRAPH_KIND for p in model.metadata_props)
+
+
 def export_onnx(network: MonoSceneFlow, out_path: str | os.PathLike, checkpoint_sha256: str) -> Path:
     """Write ``network``'s single pass as an ONNX file with the metadata above; returns the path."""
     import onnx

@@ -90,8 +90,30 @@ def _summary_line(result: dict) -> str:
     return line
 
 
+def _is_runtime_report(path) -> bool:
+    """Whether ``path`` is an earlier ``monosf bench --json`` file (a JSON document with our schema)."""
+    try:
+        document = json.loads(open(path, encoding="utf-8").read())
+    except (OSError, ValueError, UnicodeDecodeError):
+        return False
+    return isinstance(document, dict) and document.get("schema") == SCHEMA
+
+
 def run(args) -> int:
     _check(args)
+    claim = None
+    if args.json_out:
+        from bench.options import parse_set_options
+        from bench.output_paths import claim_output_file, path_options
+
+        inputs = [
+            ("--checkpoint", args.checkpoint),
+            ("--data", args.data),
+            *path_options(parse_set_options(args.set)),
+        ]
+        claim = claim_output_file(
+            args.json_out, "monosf bench", inputs, is_own=_is_runtime_report, option="--json"
+        )
     from bench.timing import pin_compute_threads
 
     threads = pin_compute_threads(args.threads)
@@ -215,7 +237,7 @@ def run(args) -> int:
             "peak_rss_bytes",
         ):
             report[key] = results[0][key]
-    if args.json_out:
-        atomic_write_bytes(args.json_out, (json.dumps(report, indent=2) + "\n").encode())
+    if claim is not None:
+        atomic_write_bytes(claim, (json.dumps(report, indent=2) + "\n").encode())
         print(f"wrote {args.json_out}")
     return 0

@@ -25,16 +25,20 @@ def run(args) -> int:
     from pathlib import Path
 
     from adapters.selfmonosf.adapter import DEFAULT_MASK_THRESHOLD, load_network
-    from adapters.selfmonosf.onnx_export import export_onnx
+    from adapters.selfmonosf.onnx_export import export_onnx, is_suite_export
     from bench.atomic import atomic_write_bytes
+    from bench.output_paths import claim_output_file
     from bench.provenance import sha256_file
 
+    claim = claim_output_file(
+        args.out, "monosf export-onnx", [("--checkpoint", args.checkpoint)], is_own=is_suite_export
+    )
     threshold = DEFAULT_MASK_THRESHOLD if args.warp_mask_threshold is None else args.warp_mask_threshold
     network, info = load_network(args.checkpoint, threshold)
     out = Path(args.out)
     with tempfile.TemporaryDirectory(prefix="monosf-export-onnx-") as tmp:
         path = export_onnx(network, Path(tmp) / out.name, info.sha256)
-        atomic_write_bytes(out, path.read_bytes())
+        atomic_write_bytes(claim, path.read_bytes())
     summary = {
         "onnx": str(out),
         "onnx_sha256": sha256_file(out),

@@ -30,13 +30,16 @@ def run(args: argparse.Namespace) -> int:
     import io
 
     from bench.atomic import atomic_write_bytes
+    from bench.output_paths import claim_output_file
     from bench.progress import progress
     from metrics import calib
-    from metrics.gt_depths_file import save_gt_depths
+    from metrics.gt_depths_file import is_suite_export, save_gt_depths
     from metrics.kitti_raw import date_calib_path
     from metrics.splits import read_split
     from metrics.velodyne import velodyne_depth_map
 
+    inputs = [("RAW_ROOT", args.raw_root), ("--split", args.split)]
+    claim = claim_output_file(args.out, "monosf gt-depth", inputs, is_own=is_suite_export)
     frames = read_split(args.split)
     maps, fx = [], []
     for frame in progress(frames, label="gt-depth"):
@@ -51,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
         fx.append(calib.focal_length(cam_to_cam, frame.camera))
     buffer = io.BytesIO()
     save_gt_depths(buffer, maps, [f.frame_id for f in frames], args.depth_axis, fx)
-    atomic_write_bytes(args.out, buffer.getvalue())
+    atomic_write_bytes(claim, buffer.getvalue())
     sizes = sorted({m.shape for m in maps})
     print(
         f"wrote {len(maps)} GT depth map(s) ({args.depth_axis}; sizes {', '.join(f'{h}x{w}' for h, w in sizes)}) to {args.out}"

@@ -40,6 +40,7 @@ def add_arguments(parser) -> None:
 
 def run(args) -> int:
     from bench.atomic import atomic_output_dir
+    from bench.output_paths import claim_output_dir
     from metrics.errors import InputError
     from reports.plot_set import write_plots
     from reports.plots import load_score_result, runtime_entries_from_bench
@@ -48,10 +49,12 @@ def run(args) -> int:
         raise InputError("nothing to plot: give RESULT_DIR(s) and/or --bench files")
     if args.label and len(args.label) != len(args.results):
         raise InputError(f"--label given {len(args.label)} time(s) for {len(args.results)} result folder(s)")
+    inputs = [("RESULT_DIR", path) for path in args.results] + [("--bench", path) for path in args.bench]
+    claim = claim_output_dir(args.out, "monosf plots", inputs)
     labels = args.label or [None] * len(args.results)
     results = [load_score_result(path, label) for path, label in zip(args.results, labels, strict=True)]
     runtimes = [entry for path in args.bench for entry in runtime_entries_from_bench(path)]
-    with atomic_output_dir(args.out) as staging:
+    with atomic_output_dir(claim) as staging:
         done = write_plots(results, staging, args.frames, runtimes, args.runtime_reference)
     for note in done.notes:
         print(f"note: {note}")

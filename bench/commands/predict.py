@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 
 NAME = "predict"
+# Predictions written before output markers existed (bench.output_paths) are replaced like marked ones.
+LEGACY_NAMES = ("prediction_info.json", "disp_0", "disp_1", "flow", "*_10.npz")
 HELP = "run an adapter on a KITTI 2015-style folder and write KITTI PNGs or npz predictions"
 
 
@@ -30,12 +32,16 @@ def run(args) -> int:
     from bench.atomic import atomic_output_dir
     from bench.frames import parse_frame_spec
     from bench.options import parse_set_options
+    from bench.output_paths import claim_output_dir, legacy_layout, path_options
     from bench.progress import progress
     from bench.provenance import environment
     from bench.threads import pin_threads
 
     threads = pin_threads(args.threads) if args.threads else None
     options = parse_set_options(args.set)
+    inputs = [("--data", args.data), ("--checkpoint", args.checkpoint), *path_options(options)]
+    legacy = legacy_layout("prediction_info.json", None, LEGACY_NAMES)
+    claim = claim_output_dir(args.out, "monosf predict", inputs, legacy=legacy)
     for flag in ("backend", "precision"):
         if getattr(args, flag) is not None:
             options[flag] = getattr(args, flag)
@@ -43,10 +49,10 @@ def run(args) -> int:
         options.setdefault("threads", args.threads)  # adapters with own thread pools (onnxruntime) get it too
     adapter = registry.create(args.adapter, checkpoint=args.checkpoint, **options)
     frames = parse_frame_spec(args.frames, list_frames(args.data))
-    with atomic_output_dir(args.out) as staging:
+    with atomic_output_dir(claim) as staging:
         for frame_id in progress(frames, label=f"predict {args.adapter}"):
             pair = load_pair(args.data, frame_id, right=adapter.needs_right_images)
-            write_prediction(staging, frame_id, adapter.predict(pair), args.format)
+            write_prediction(staging, frame_id, adapter.predict(pair), args.format, shown_as=args.out)
         info = {
             "adapter": adapter.describe(),
             "format": args.format,

@@ -95,8 +95,9 @@ def _safe_to_fork(args) -> bool:
 def run(args) -> int:
     from bench.atomic import atomic_output_dir
     from bench.frames import parse_frame_spec
+    from bench.output_paths import check_cache_dir, claim_output_dir
     from bench.progress import ProgressBar
-    from bench.score_outputs import write_score
+    from bench.score_outputs import LEGACY_LAYOUT, write_score
     from metrics.errors import InputError
     from metrics.kitti_folder import score_folder
     from metrics.kitti_layout import PredictionSource, open_ground_truth
@@ -104,6 +105,12 @@ def run(args) -> int:
 
     if args.workers < 1:
         raise InputError(f"--workers {args.workers}: need at least 1")
+    inputs = [("GT_DIR", args.gt_dir), ("PRED_DIR", args.pred_dir)]
+    claim = claim_output_dir(
+        args.out, "monosf score", [*inputs, ("--gt-cache", args.gt_cache)], legacy=LEGACY_LAYOUT
+    )
+    if args.gt_cache:
+        check_cache_dir(args.gt_cache, "--gt-cache", inputs)
     gt = open_ground_truth(args.gt_dir)
     pred = PredictionSource(args.pred_dir)
     frames = parse_frame_spec(args.frames, list(gt.frame_ids))
@@ -116,7 +123,7 @@ def run(args) -> int:
             file=sys.stderr,
         )
 
-    with atomic_output_dir(args.out) as staging:
+    with atomic_output_dir(claim) as staging:
         hook = ErrorMapWriter(staging / "error_maps") if args.error_maps else None
         bar = ProgressBar(len(frames), label="score")
         score = score_folder(

@@ -109,6 +109,8 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from bench.atomic import atomic_output_dir
+    from bench.depth_merge import LEGACY_LAYOUT
+    from bench.output_paths import claim_output_dir
     from bench.progress import progress
     from bench.provenance import digest_of_hashes, environment, sha256_file
     from metrics.depth_inputs import open_ground_truth, open_predictions
@@ -117,6 +119,8 @@ def run(args: argparse.Namespace) -> int:
     from reports.depth_table import render_latex, render_markdown
 
     protocol = _protocol(args)
+    inputs = [("GT", args.gt), ("PRED", args.pred), ("--split", args.split), ("--calib", args.calib)]
+    claim = claim_output_dir(args.out, "monosf score-depth", inputs, legacy=LEGACY_LAYOUT)
     split = read_split(args.split) if args.split else None
     gt = open_ground_truth(args.gt, protocol, split, args.calib)
     predictions = open_predictions(args.pred, args.pred_format)
@@ -154,7 +158,7 @@ def run(args: argparse.Namespace) -> int:
     }
     label = args.label or Path(args.pred).resolve().name
     markdown = render_markdown(document, label)
-    with atomic_output_dir(args.out) as staging:
+    with atomic_output_dir(claim) as staging:
         (staging / "metrics.json").write_text(json.dumps(document, indent=2) + "\n")
         (staging / "per_frame.csv").write_text(_per_frame_csv(result))
         (staging / "table.md").write_text(markdown)

@@ -23,13 +23,20 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
+    import os
     import sys
 
     from bench.atomic import atomic_output_dir
     from bench.experiments import load_all, load_experiment
+    from bench.output_paths import claim_output_dir
     from reports.results_folder import load_results
     from reports.tables import build_table, to_latex, to_markdown
 
+    claim = None
+    if args.out is not None:
+        table_file = args.table if os.path.lexists(args.table) else None  # an experiment file, not a table id
+        inputs = [("--results", args.results), ("--table", table_file)]
+        claim = claim_output_dir(args.out, "monosf tables", inputs)
     experiments = load_all() if args.table == "all" else [load_experiment(args.table)]
     rendered: list[tuple[str, str]] = []  # (file name, text)
     for experiment in experiments:
@@ -39,10 +46,10 @@ def run(args) -> int:
             rendered.append((f"{experiment.id}.md", to_markdown(model)))
         if args.format in ("tex", "both"):
             rendered.append((f"{experiment.id}.tex", to_latex(model)))
-    if args.out is None:
+    if claim is None:
         sys.stdout.write("\n".join(text for _, text in rendered))
         return 0
-    with atomic_output_dir(args.out) as staging:
+    with atomic_output_dir(claim) as staging:
         for name, text in rendered:
             (staging / name).write_text(text, encoding="utf-8")
     print(f"wrote {len(rendered)} file(s) to {args.out}")

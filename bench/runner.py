@@ -16,6 +16,10 @@ For each run of each row (:mod:`bench.experiments`) it resolves the checkpoint (
 Changed weights change the checkpoint hash and so every key: a stale entry can never be served.
 Rows that cannot run (published numbers only, unreleased or missing weights, missing data) are listed
 with the reason in ``RESULTS/<experiment>/.run_status.json``.
+RESULTS and the cache are claimed as folders of ``monosf run`` (:func:`bench.output_paths.claim_store`:
+apart from every input, refused when they hold anything else); a result folder is replaced only when it
+is an earlier result, and several runs may share them: every staging name is unique to its process,
+the cache's bookkeeping is updated under a lock, and staging left by killed runs is removed.
 ``kitti-eigen-test`` rows read the KITTI raw layout, a split file and a GT depth file
 (:mod:`bench.eigen_data`); their ``--frames`` numbers are positions in the split file (0 = first line).
 With ``shard=(i, n)`` only block i of n of the frames is evaluated and results go to
@@ -26,6 +30,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import shutil
 import statistics
 import time
@@ -33,15 +38,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from bench import __version__, eigen_data
-from bench.atomic import atomic_output_dir
+from bench.atomic import atomic_output_dir, atomic_write_bytes, locked
 from bench.eigen_data import EigenTestData
 from bench.experiments import Experiment, Row, Run
 from bench.frames import shard_frames
+from bench.output_paths import LIBRARY, MARKER, claim_output_dir, claim_store, read_marker
 from bench.progress import ProgressBar
 from bench.provenance import digest_of_hashes, sha256_file
+from bench.staging import make_staging_dir, remove_stale
 from metrics.depth import get_protocol
 from metrics.errors import InputError
 
+PRODUCER = "monosf run"
 SCENE_FLOW_PROTOCOLS = ("devkit", "selfmonosf")
 DEPTH_PROTOCOLS = ("kitti-2015", "eigen-selfmonosf", "eigen")
 CACHE_FORMAT = "1"
@@ -147,10 +155,96 @@ def _gt_hashes(data: Path, frame_ids: list[str]) -> dict[str, str]:
     return {str(p.relative_to(data)): sha256_file(p) for p in gt.files(frame_ids)}
 
 
+def _legacy_results(folder: Path) -> bool:
+    """A results folder from before output markers: only runner entries (cache, shards, experiment folders
+    with their ``.run_status.json``) and other monosf outputs (e.g. ``results/demo``)."""
+
+    def ours(entry: Path) -> bool:
+        if entry.name in (".cache", ".shards", MARKER):
+            return True
+        from bench.demo import LEGACY_MARKER
+
+        if not entry.is_dir() or entry.is_symlink():
+            return False
+        return any((entry / name).is_file() for name in (".run_status.json", LEGACY_MARKER)) or bool(
+            read_marker(entry)
+        )
+
+    return all(ours(entry) for entry in folder.iterdir())
+
+
+def _legacy_cache(folder: Path) -> bool:
+    """A cache folder from before output markers: only the runner's three kinds of entries."""
+    return {p.name for p in folder.iterdir()} <= {"predictions", "results", "gt_depths", MARKER}
+
+
+def _legacy_result(folder: Path) -> bool:
+    """A result folder from before output markers: a score or score-depth result's files."""
+    from bench import depth_merge, score_outputs
+
+    return score_outputs.LEGACY_LAYOUT(folder) or depth_merge.LEGACY_LAYOUT(folder)
+
+
+def _read_json(path: Path) -> dict:
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
+def _store_frame(entry: Path, frame_id: str, prediction) -> None:
+    """Put one frame's PNGs and npz into the prediction cache entry, each file by one rename from a staging
+    folder unique to this process (runs sharing the cache never write into each other's files); the npz
+    comes last: its presence marks the frame as complete."""
+    from adapters.prediction_files import write_prediction
+
+    staging = make_staging_dir(entry, f"{frame_id}_10")
+    try:
+        files = write_prediction(staging, frame_id, prediction, "kitti-png", shown_as=entry)
+        files += write_prediction(staging, frame_id, prediction, "npz", shown_as=entry)
+        for path in files:
+            final = entry / path.relative_to(staging)
+            final.parent.mkdir(exist_ok=True)
+            os.replace(path, final)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+
+
+def _record_frame(entry: Path, frame_id: str, seconds: float, digest: str) -> None:
+    """Add a frame's time and input digest to the entry's ``timing.json`` / ``inputs.json``: re-read and
+    replaced in one rename under the entry's lock, so concurrent runs neither corrupt nor lose entries."""
+    with locked(entry):
+        for name, value in (("timing.json", seconds), ("inputs.json", digest)):
+            document = _read_json(entry / name)
+            document[frame_id] = value
+            atomic_write_bytes(entry / name, (json.dumps(document, indent=1) + "\n").encode())
+
+
+def _cache_entry(_folder: Path) -> bool:
+    return True  # any entry under a cache key of the claimed cache is the runner's
+
+
 class Runner:
     def __init__(self, config: RunnerConfig) -> None:
         self.config = config
         self.statuses: list[RunStatus] = []
+        self._claimed = False
+
+    def inputs(self) -> list[tuple[str, Path | None]]:
+        """What the runner reads (labelled as the options that name them): no output may overlap these."""
+        config = self.config
+        return [
+            ("--data-root", config.data_root),
+            *((f"--data {name}=", path) for name, path in config.datasets.items()),
+            ("--checkpoint-dir", config.checkpoint_dir),
+            ("--split", config.eigen_split),
+            ("--gt-depths", config.eigen_gt),
+        ]
+
+    def claim_folders(self) -> None:
+        """Claim RESULTS and the cache (module docstring); refused with one line before anything is run."""
+        if not self._claimed:
+            inputs = self.inputs()
+            claim_store(self.config.results_dir, PRODUCER, inputs, option="--results", legacy=_legacy_results)
+            claim_store(self.config.cache_dir, PRODUCER, inputs, option="--cache", legacy=_legacy_cache)
+            self._claimed = True
 
     # -- planning ---------------------------------------------------------------------------------
     def plan(self, experiment: Experiment) -> list[tuple[Row, Run, Path | None, Path | None, str]]:
@@ -176,6 +270,7 @@ class Runner:
 
     # -- execution --------------------------------------------------------------------------------
     def run_experiment(self, experiment: Experiment) -> list[RunStatus]:
+        self.claim_folders()
         statuses = []
         for row in experiment.rows:
             if not row.runs:
@@ -191,10 +286,8 @@ class Runner:
             statuses.append(self._execute(experiment, row, run, checkpoint, data))
         if self.config.shard is None:
             status_dir = self.config.results_dir / experiment.id
-            status_dir.mkdir(parents=True, exist_ok=True)
-            (status_dir / ".run_status.json").write_text(
-                json.dumps([s.__dict__ for s in statuses], indent=1) + "\n"
-            )
+            text = json.dumps([s.__dict__ for s in statuses], indent=1) + "\n"
+            atomic_write_bytes(status_dir / ".run_status.json", text.encode())
         self.statuses += statuses
         return statuses
 
@@ -250,12 +343,17 @@ class Runner:
             }
         )
         label = f"{experiment.id}/{row.id}/{run.name}"
+        destination = claim_output_dir(
+            self._result_dir(experiment, row, run), PRODUCER, option="",
+            replaces=("monosf merge", LIBRARY), legacy=_legacy_result,
+        )  # fmt: skip
         cached_result = self.config.cache_dir / "results" / result_key
         state = "cached"
         if not (cached_result / "score" / "metrics.json").is_file():
             state = "done"
             predictions = self._predict(run, checkpoint, checkpoint_sha, data, inputs, prediction_key, label)
-            with atomic_output_dir(cached_result) as staging:
+            entry = claim_output_dir(cached_result, PRODUCER, option="", legacy=_cache_entry, announce=False)
+            with atomic_output_dir(entry) as staging:
                 self._score(run, data, predictions, frames, staging / "score")
                 timing = json.loads((predictions / "timing.json").read_text())
                 per_frame = [timing[f] for f in frames if f in timing]
@@ -284,11 +382,12 @@ class Runner:
                         "gt_generated_from_velodyne": data.generate_gt,
                     }
                 (staging / "score" / "metrics.json").write_text(json.dumps(document, indent=1) + "\n")
-        destination = self._result_dir(experiment, row, run)
         with atomic_output_dir(destination) as staging:
             shutil.copytree(cached_result / "score", staging, dirs_exist_ok=True)
-        runtime = json.loads((destination / "metrics.json").read_text())["metrics"].get("runtime")
-        return RunStatus(experiment.id, row.id, run.name, run.adapter, state, "", str(destination), runtime)
+        runtime = json.loads((destination.path / "metrics.json").read_text())["metrics"].get("runtime")
+        return RunStatus(
+            experiment.id, row.id, run.name, run.adapter, state, "", str(destination.path), runtime
+        )
 
     def _predict(
         self,
@@ -304,14 +403,11 @@ class Runner:
         predicting only frames that are missing or whose inputs changed; returns the entry's folder."""
         from adapters import registry
         from adapters.kitti_frames import load_pair, load_raw_pair
-        from adapters.prediction_files import write_prediction
 
         entry = self.config.cache_dir / "predictions" / key
         entry.mkdir(parents=True, exist_ok=True)
-        timing_path = entry / "timing.json"
-        timing = json.loads(timing_path.read_text()) if timing_path.is_file() else {}
-        inputs_path = entry / "inputs.json"
-        done_inputs = json.loads(inputs_path.read_text()) if inputs_path.is_file() else {}
+        remove_stale(entry)  # frame staging of runs that were killed
+        done_inputs = _read_json(entry / "inputs.json")
         todo = [
             f
             for f, digest in inputs.items()
@@ -324,9 +420,9 @@ class Runner:
         if "threads" in spec.options:
             options.setdefault("threads", self.config.threads)
         adapter = registry.create(run.adapter, checkpoint=str(checkpoint) if checkpoint else None, **options)
-        (entry / "adapter.json").write_text(
-            json.dumps({**adapter.describe(), "checkpoint_sha256": checkpoint_sha}, indent=1, default=str)
-            + "\n"
+        description = {**adapter.describe(), "checkpoint_sha256": checkpoint_sha}
+        atomic_write_bytes(
+            entry / "adapter.json", (json.dumps(description, indent=1, default=str) + "\n").encode()
         )
         bar = ProgressBar(len(todo), label=f"predict {label}")
         for frame_id in todo:
@@ -336,16 +432,9 @@ class Runner:
                 pair = load_pair(data, frame_id, right=adapter.needs_right_images)
             start = time.perf_counter()
             prediction = adapter.predict(pair)
-            timing[frame_id] = time.perf_counter() - start
-            write_prediction(entry, frame_id, prediction, "kitti-png")
-            # The npz is written last and atomically: its presence marks the frame as complete.
-            partial = entry / f".{frame_id}_10.partial"
-            write_prediction(partial, frame_id, prediction, "npz")
-            (partial / f"{frame_id}_10.npz").rename(entry / f"{frame_id}_10.npz")
-            shutil.rmtree(partial)
-            done_inputs[frame_id] = inputs[frame_id]
-            timing_path.write_text(json.dumps(timing, indent=1) + "\n")
-            inputs_path.write_text(json.dumps(done_inputs, indent=1) + "\n")
+            seconds = time.perf_counter() - start
+            _store_frame(entry, frame_id, prediction)
+            _record_frame(entry, frame_id, seconds, inputs[frame_id])
             bar.update()
         bar.close()
         return entry

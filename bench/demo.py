@@ -149,7 +149,7 @@ def run_demo(config: DemoConfig) -> DemoOutcome:
     _check(config)
     out = Path(config.out).resolve()
     outcome = DemoOutcome(out)
-    with fresh_output_dir(out):
+    with fresh_output_dir(Path(config.out)):  # messages name --out as given
         data = out / "data"
         print(
             f"generating {config.frames} synthetic frames ({config.height} x {config.width}) in {data}",

@@ -261,18 +261,22 @@ def claim_store(
     *,
     option: str,
     legacy: Callable[[Path], bool] | None = None,
-) -> Path:
-    """Claim, create and mark a folder that ``producer`` adds to over runs (results, a cache) and never
-    replaces as a whole; returns it. Refused like an output folder, except that it may hold anything the
-    producer added."""
+) -> OutputClaim:
+    """Claim a folder that ``producer`` adds to over runs (results, a cache) and never replaces as a whole.
+    Refused like an output folder, except that it may hold anything the producer added; nothing is created
+    until :func:`open_store`."""
+    claim = OutputClaim(Path(path), _resolve(path), producer, "store", option, (), legacy, None, False)
+    return _claim(claim, inputs)
+
+
+def open_store(claim: OutputClaim) -> Path:
+    """Create the claimed store folder if needed and mark it as the producer's; returns it."""
     from bench.atomic import atomic_write_bytes
 
-    claim = OutputClaim(Path(path), _resolve(path), producer, "store", option, (), legacy, None, False)
-    state = _claim(claim, inputs).existing()
     try:
         claim.target.mkdir(parents=True, exist_ok=True)
-        if state != "own" or read_marker(claim.target) is None:
-            atomic_write_bytes(claim.target / MARKER, marker_text(producer, store=True).encode())
+        if read_marker(claim.target) is None:
+            atomic_write_bytes(claim.target / MARKER, marker_text(claim.producer, store=True).encode())
     except OSError as error:
         raise claim.refusal(f"cannot be written ({error.strerror})") from None
     return claim.target

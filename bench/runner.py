@@ -42,7 +42,7 @@ from bench.atomic import atomic_output_dir, atomic_write_bytes, locked
 from bench.eigen_data import EigenTestData
 from bench.experiments import Experiment, Row, Run
 from bench.frames import shard_frames
-from bench.output_paths import LIBRARY, MARKER, claim_output_dir, claim_store, read_marker
+from bench.output_paths import LIBRARY, MARKER, claim_output_dir, claim_store, open_store, read_marker
 from bench.progress import ProgressBar
 from bench.provenance import digest_of_hashes, sha256_file
 from bench.staging import make_staging_dir, remove_stale
@@ -232,7 +232,7 @@ class Runner:
         config = self.config
         return [
             ("--data-root", config.data_root),
-            *((f"--data {name}=", path) for name, path in config.datasets.items()),
+            *((f"--data {name}", path) for name, path in config.datasets.items()),
             ("--checkpoint-dir", config.checkpoint_dir),
             ("--split", config.eigen_split),
             ("--gt-depths", config.eigen_gt),
@@ -242,9 +242,26 @@ class Runner:
         """Claim RESULTS and the cache (module docstring); refused with one line before anything is run."""
         if not self._claimed:
             inputs = self.inputs()
-            claim_store(self.config.results_dir, PRODUCER, inputs, option="--results", legacy=_legacy_results)
-            claim_store(self.config.cache_dir, PRODUCER, inputs, option="--cache", legacy=_legacy_cache)
+            claims = [
+                claim_store(
+                    self.config.results_dir, PRODUCER, inputs, option="--results", legacy=_legacy_results
+                ),
+                claim_store(self.config.cache_dir, PRODUCER, inputs, option="--cache", legacy=_legacy_cache),
+            ]
+            for claim in claims:  # both checked before either is created
+                open_store(claim)
+            self._remove_stale_staging()
             self._claimed = True
+
+    def _remove_stale_staging(self) -> None:
+        """Remove what killed runs left staged in the cache (frames, result entries, generated GT)."""
+        cache = self.config.cache_dir
+        for kind in ("predictions", "results", "gt_depths"):
+            remove_stale(cache / kind)
+            if kind != "results" and (cache / kind).is_dir():
+                for entry in (cache / kind).iterdir():
+                    if entry.is_dir() and not entry.name.startswith("."):
+                        remove_stale(entry)
 
     # -- planning ---------------------------------------------------------------------------------
     def plan(self, experiment: Experiment) -> list[tuple[Row, Run, Path | None, Path | None, str]]:

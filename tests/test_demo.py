@@ -155,8 +155,15 @@ def test_fresh_output_dir_replaces_a_demo_folder_and_removes_a_failed_one(tmp_pa
     assert (out / MARKER).is_file()
     with fresh_output_dir(out):
         assert sorted(p.name for p in out.iterdir()) == [MARKER]
+        (out / "kept.txt").write_text("the earlier demo")
     with pytest.raises(RuntimeError), fresh_output_dir(out):
         (out / "half.txt").write_text("written before the failure")
+        raise RuntimeError("a step failed")
+    # the failed run is gone and the earlier demo is back, untouched
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "kept.txt"]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".demo.")]
+    shutil.rmtree(out)
+    with pytest.raises(RuntimeError), fresh_output_dir(out):
         raise RuntimeError("a step failed")
     assert not out.exists()
     empty = tmp_path / "empty"
@@ -172,7 +179,7 @@ def test_demo_refuses_a_folder_it_did_not_write_and_bad_frame_counts(tmp_path):
     (other / "thesis.tex").write_text("keep me")
     refused = _demo(other, "--model-frames", "0")
     assert refused.returncode == 2
-    assert "not a `monosf demo` folder" in refused.stderr
+    assert "not an earlier `monosf demo` output" in refused.stderr
     assert (other / "thesis.tex").read_text() == "keep me"
     too_many = _demo(tmp_path / "bad", "--model-frames", "3")
     assert too_many.returncode == 2 and "--model-frames 3: need 0 to --frames (2)" in too_many.stderr

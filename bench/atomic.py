@@ -44,12 +44,27 @@ _AT_FDCWD = -100
 _RENAME_EXCHANGE = 2
 
 
+# Where a folder cannot be opened or locked (no read permission, a file system without locks) the block
+# runs unlocked, as every write did before the lock existed.
+_NO_LOCK = (errno.EACCES, errno.EPERM, errno.ENOLCK, errno.EOPNOTSUPP, errno.ENOTSUP, errno.EINVAL)
+
+
 @contextlib.contextmanager
 def locked(folder: str | os.PathLike) -> Iterator[None]:
     """Hold an exclusive advisory lock on ``folder`` (an existing directory) for the block."""
-    fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX)
+        fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
+    except OSError as error:
+        if error.errno not in _NO_LOCK:
+            raise
+        yield
+        return
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        except OSError as error:
+            if error.errno not in _NO_LOCK:
+                raise
         yield
     finally:
         os.close(fd)  # releases the lock
@@ -173,31 +188,41 @@ def output_dir_in_place(claim: OutputClaim) -> Iterator[Path]:
     created = _make_parents(claim)
     remove_stale(target.parent)
     aside = None
+    kept_empty = False  # an empty folder of the user's: used as it is, and left in place on failure
     try:
         with locked(target.parent):
-            if claim.existing() == "own":
+            state = claim.existing()
+            if state == "own":
                 aside = target.parent / staging_name(target.name, "old")
                 os.rename(target, aside)
-            else:
-                with contextlib.suppress(FileNotFoundError):
-                    os.rmdir(target)  # an empty folder
-            os.mkdir(target)
-    except OSError as error:
+            kept_empty = state == "empty"
+            if not kept_empty:
+                os.mkdir(target)
+    except BaseException as error:
         if aside is not None and not os.path.lexists(target):
             os.rename(aside, target)
         _remove_created(created)
-        raise claim.refusal(f"cannot write in {target.parent} ({error.strerror})") from None
+        if isinstance(error, OSError):
+            raise claim.refusal(f"cannot write in {target.parent} ({error.strerror})") from None
+        raise
     marker = target / MARKER
     try:
         marker.write_text(marker_text(claim.producer, complete=False), encoding="utf-8")
         yield target
         marker.write_text(marker_text(claim.producer, folder_files(target)), encoding="utf-8")
     except BaseException:
-        shutil.rmtree(target, ignore_errors=True)
+        if kept_empty:
+            for entry in list(target.iterdir()):
+                if entry.is_dir() and not entry.is_symlink():
+                    shutil.rmtree(entry, ignore_errors=True)
+                else:
+                    entry.unlink(missing_ok=True)
+        else:
+            shutil.rmtree(target, ignore_errors=True)
         if aside is not None:
             with contextlib.suppress(OSError):
                 os.rename(aside, target)
-        else:
+        elif not kept_empty:
             _remove_created(created)
         raise
     if aside is not None:

@@ -30,6 +30,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
+from bench.staging import owner_token, token_alive
 from metrics.errors import InputError
 
 MARKER = ".monosf-output.json"
@@ -91,6 +92,9 @@ class OutputClaim:
                 what = "a folder of outputs" if marker.get("store") else "one output folder"
                 raise self.refusal(f"is {what} of `{by}`, not the folder `{self.producer}` writes here")
             files = marker.get("files")
+            writer = marker.get("writer")
+            if marker.get("complete") is False and isinstance(writer, str) and token_alive(writer):
+                raise self.refusal(f"is being written by a running `{by}` (process {writer.split('-')[1]})")
             if self.kind != "store" and marker.get("complete", True) and isinstance(files, list):
                 extra = unlisted_entry(target, files)
                 if extra is not None:
@@ -119,24 +123,30 @@ def read_marker(folder: Path) -> dict | None:
 def marker_text(
     producer: str, files: list[str] | None = None, *, complete: bool = True, store: bool = False
 ) -> str:
-    """The marker content: who wrote the folder and, for a finished output, every file it wrote."""
+    """The marker content: who wrote the folder and, for a finished output, every file it wrote; an unfinished
+    one (built in place) names its writing process, so that no other writer takes it over while it runs."""
     document: dict = {"written_by": producer}
     if store:
         document["store"] = True
     else:
         document["complete"] = complete
+        if not complete:
+            document["writer"] = owner_token()
         if files is not None:
             document["files"] = files
     return json.dumps(document, indent=0) + "\n"
 
 
 def folder_files(folder: Path) -> list[str]:
-    """Every file and symlink under ``folder`` (relative POSIX paths, sorted), the marker excepted."""
+    """Every file and symlink under ``folder``, and every empty folder (with a trailing ``/``), as relative
+    POSIX paths, sorted; the marker excepted."""
     found = []
     for root, dirs, files in os.walk(folder):
         rel = Path(root).relative_to(folder)
         found += [(rel / name).as_posix() for name in files]
         found += [(rel / name).as_posix() for name in dirs if os.path.islink(os.path.join(root, name))]
+        if not dirs and not files and root != os.fspath(folder):
+            found.append(rel.as_posix() + "/")
     return sorted(name for name in found if name != MARKER)
 
 
@@ -144,6 +154,7 @@ def unlisted_entry(folder: Path, files: list[str]) -> str | None:
     """The first entry under ``folder`` that the manifest ``files`` does not account for, or None."""
     listed = set(files) | {MARKER}
     needed_dirs = {parent.as_posix() for name in files for parent in Path(name).parents} - {"."}
+    needed_dirs |= {name.rstrip("/") for name in files if name.endswith("/")}
     for root, dirs, names in os.walk(folder):
         rel = Path(root).relative_to(folder)
         for name in sorted(names) + sorted(d for d in dirs if os.path.islink(os.path.join(root, d))):

@@ -186,7 +186,12 @@ def _legacy_result(folder: Path) -> bool:
 
 
 def _read_json(path: Path) -> dict:
-    return json.loads(path.read_text()) if path.is_file() else {}
+    """A bookkeeping document of a cache entry; {} when missing or damaged (its frames are predicted again)."""
+    try:
+        document = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+    return document if isinstance(document, dict) else {}
 
 
 def _store_frame(entry: Path, frame_id: str, prediction) -> None:

@@ -55,12 +55,27 @@ def process_start(pid: int) -> int:
         return 0
 
 
+def owner_token() -> str:
+    """``HOST-PID-START`` of this process: who is writing (also kept in an unfinished output's marker)."""
+    pid = os.getpid()
+    return f"{host_tag()}-{pid}-{process_start(pid)}"
+
+
+def token_alive(token: str) -> bool:
+    """Whether the writer named by an :func:`owner_token` may still be running (another host's: assumed so)."""
+    parts = token.split("-")
+    if len(parts) != 3 or not (parts[1].isdigit() and parts[2].isdigit()):
+        return False
+    if parts[0] != host_tag():
+        return True
+    return owner_alive(int(parts[1]), int(parts[2]))
+
+
 def staging_name(name: str, role: str = "partial") -> str:
     """A fresh hidden name for staging ``name`` (role ``partial``) or holding its replaced version (``old``)."""
     if role not in ROLES:
         raise ValueError(f"role {role!r}: expected one of {ROLES}")
-    pid = os.getpid()
-    return f".{name}.{role}-{host_tag()}-{pid}-{process_start(pid)}-{secrets.token_hex(4)}"
+    return f".{name}.{role}-{owner_token()}-{secrets.token_hex(4)}"
 
 
 def owner_alive(pid: int, start: int) -> bool:

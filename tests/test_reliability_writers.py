@@ -297,3 +297,23 @@ def test_a_run_never_touches_the_frame_staging_of_a_live_run(data, tmp_path):
     os.replace(runner_a / "000000_10.npz", entry / "000000_10.npz")
     runner_a.rmdir()
     assert leftovers(tmp_path / "r") == []
+
+
+def test_a_demo_folder_being_built_is_not_taken_over_until_its_writer_is_gone(tmp_path):
+    from bench.demo import claim_demo_dir, fresh_output_dir
+    from metrics.errors import InputError
+
+    out = tmp_path / "demo"
+    with fresh_output_dir(out):
+        (out / "data").mkdir()
+        with pytest.raises(InputError, match=r"is being written by a running `monosf demo` \(process \d+\)"):
+            claim_demo_dir(out)
+    assert claim_demo_dir(out).existing() == "own"
+    # a demo killed mid-run: its unfinished folder names a dead writer, so the next demo replaces it
+    marker = json.loads((out / MARKER).read_text())
+    gone = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True
+    )
+    marker.update(complete=False, writer=f"{staging.host_tag()}-{int(gone.stdout)}-1")
+    (out / MARKER).write_text(json.dumps(marker))
+    assert claim_demo_dir(out).existing() == "own"

@@ -11,7 +11,9 @@ HELP = (
 
 def add_arguments(parser) -> None:
     parser.add_argument(
-        "--out", default="results/demo", help="output folder, replaced on each run (default: results/demo)"
+        "--out",
+        default="results/demo",
+        help="output folder; an earlier demo there is replaced, any other folder refused (default: results/demo)",
     )
     parser.add_argument("--frames", type=int, default=5, help="synthetic frames (default: 5)")
     parser.add_argument(

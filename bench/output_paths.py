@@ -65,6 +65,8 @@ class OutputClaim:
         target = self.target
         if not os.path.lexists(target):
             return "absent"
+        if os.path.islink(target):  # realpath stops only at a loop
+            raise self.refusal("is a symlink loop")
         if self.kind == "file":
             if target.is_dir():
                 raise self.refusal(f"is a folder; `{self.producer}` writes a file here")
@@ -188,7 +190,8 @@ def legacy_layout(signature: str, schema: str | None, names: Iterable[str]) -> C
 
 
 def _resolve(path: str | os.PathLike) -> Path:
-    return Path(os.path.abspath(os.path.expanduser(os.fspath(path)))).resolve()
+    """Absolute, symlinks resolved as far as they lead (a loop stays a symlink; see ``existing``)."""
+    return Path(os.path.realpath(os.path.expanduser(os.fspath(path))))
 
 
 def check_overlap(claim: OutputClaim, inputs: Inputs) -> None:

@@ -242,7 +242,8 @@ def test_bad_options_exit_2_with_one_line(tmp_path, capsys, adapter, options, me
 def test_constant_disparity_fit_needs_a_gt_folder(tmp_path, capsys):
     data = kitti_training()
     out = tmp_path / "o"
-    assert predict("constant-disparity", data, out, "--set", f"fit_gt={tmp_path}") == 2
+    (tmp_path / "not-gt").mkdir()  # beside the output: an output inside an input is refused first
+    assert predict("constant-disparity", data, out, "--set", f"fit_gt={tmp_path / 'not-gt'}") == 2
     assert "disp_occ_0: folder not found" in capsys.readouterr().err
 
 

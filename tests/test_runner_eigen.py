@@ -150,11 +150,18 @@ def test_missing_split_file_is_a_reason_not_a_crash(tmp_path, capsys):
     raw = shared_path("kitti", "raw_tiny")
     experiment = tmp_path / "eigen_constant.toml"
     experiment.write_text(CONSTANT_ROW)
-    args = ["run", str(experiment), "--data", f"kitti-eigen-test={raw}", "--results", str(tmp_path)]
+    args = [
+        "run",
+        str(experiment),
+        "--data",
+        f"kitti-eigen-test={raw}",
+        "--results",
+        str(tmp_path / "results"),
+    ]
     assert main(args) == 0
     line = next(s for s in capsys.readouterr().out.splitlines() if s.startswith("constant/depth"))
     assert "skipped" in line and "no Eigen split file: give --split FILE" in line
-    assert f"under {raw}" in line
+    assert f"under {raw.resolve()}" in line  # --data is resolved (raw may be reached through a symlink)
 
 
 def test_gt_is_generated_from_the_velodyne_scans_into_the_cache_once(tmp_path, capsys):

@@ -293,7 +293,6 @@ class Runner:
 
     # -- execution --------------------------------------------------------------------------------
     def run_experiment(self, experiment: Experiment) -> list[RunStatus]:
-        self.claim_folders()
         statuses = []
         for row in experiment.rows:
             if not row.runs:
@@ -303,7 +302,8 @@ class Runner:
                     )
                 )
         planned = self.plan(experiment)
-        self._verify_checkpoints(planned)
+        self._verify_checkpoints(planned)  # reads only: a damaged checkpoint leaves no RESULTS behind
+        self.claim_folders()
         for row, run, checkpoint, data, why_not in planned:
             if why_not:
                 statuses.append(RunStatus(experiment.id, row.id, run.name, run.adapter, "skipped", why_not))

@@ -61,10 +61,12 @@ def score_depth_sets(
         raise InputError(
             f"{predictions.path}: no prediction for {len(missing)} of {len(gt.frame_ids)} frames: {shown}"
         )
-    frames = prefetch(gt.iter_depths())
-    loaded = prefetch(predictions.load(frame_id) for frame_id in gt.frame_ids)
     scores = []
-    try:
+    # Leaving the block, also by an error or Ctrl-C, stops and joins both reader threads.
+    with (
+        prefetch(gt.iter_depths()) as frames,
+        prefetch(predictions.load(frame_id) for frame_id in gt.frame_ids) as loaded,
+    ):
         for frame_id in progress(gt.frame_ids):
             gt_id, depth = next(frames)
             if gt_id != frame_id:  # iter_depths must follow frame_ids
@@ -72,7 +74,4 @@ def score_depth_sets(
             prediction = next(loaded)
             fx = gt.fx(frame_id) if prediction.kind == "disparity" else None
             scores.append(score_frame(depth, prediction, protocol, fx, frame_id))
-    finally:
-        frames.close()  # stops the reader threads at once, also when a frame fails
-        loaded.close()
     return DepthResult(protocol, scores, mean_errors([s.errors for s in scores]))

@@ -7,10 +7,10 @@ so results of frame shards merge exactly (:meth:`FolderScore.merge`).
 
 from __future__ import annotations
 
+import functools
 import multiprocessing
 import os
 from collections.abc import Callable, Iterable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -28,6 +28,7 @@ from metrics.frame_data import (
 )
 from metrics.gt_cache import GroundTruthCache
 from metrics.kitti_layout import GroundTruthFolder, PredictionSource, open_ground_truth
+from metrics.worker_pool import WorkerPool
 
 PROTOCOLS = ("devkit", "selfmonosf")
 
@@ -205,7 +206,8 @@ def _worker_context(fork: bool):
     """Fork (fast: no interpreter start or imports) only when the caller says it is safe; else a fork server.
 
     A parent whose torch / OpenMP / OpenCV thread pools have run (a model or baseline predicted in the same
-    process) can deadlock forked children; a fork server starts clean.
+    process, as in ``monosf run``) can deadlock forked children; a fork server starts clean. Workers of
+    either kind exit with their parent (:mod:`metrics.worker_pool`).
     """
     methods = multiprocessing.get_all_start_methods()
     if fork and "fork" in methods:
@@ -262,8 +264,9 @@ def score_folder(
         size = max(1, min(4, len(frame_ids) // (workers * 8)))
         chunks = [frame_ids[i : i + size] for i in range(0, len(frame_ids), size)]
         context = _worker_context(fork_workers)
-        with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_init_worker) as pool:
-            for chunk_results in pool.map(_score_chunk, [job] * len(chunks), chunks):
+        task = functools.partial(_score_chunk, job)
+        with WorkerPool(task, min(workers, len(chunks)), context, initializer=_init_worker) as pool:
+            for chunk_results in pool.map(chunks):
                 for item in chunk_results:
                     results.append(item)
                     if on_frame:

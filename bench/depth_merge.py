@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 from pathlib import Path
 
 from metrics.depth import METRIC_NAMES, mean_errors
@@ -63,3 +64,18 @@ def merge_depth_results(result_dirs: list[Path]) -> tuple[dict, list[dict]]:
 def per_frame_text(rows: list[dict]) -> str:
     header = ["frame", "pixels", "scale_ratio", *METRIC_NAMES]
     return "\n".join([",".join(header)] + [",".join(row[c] for c in header) for row in rows]) + "\n"
+
+
+def merge_depth_folders(
+    result_dirs: list[str | os.PathLike], out: str | os.PathLike, label: str | None = None
+) -> tuple[dict, str]:
+    """Write the merge of depth shard results (given in frame order) to the folder ``out``.
+
+    Returns:
+        (the metrics.json document, the Markdown table; its row label is ``label``, default ``out``'s name).
+    """
+    from bench.depth_outputs import write_depth_folder
+
+    document, rows = merge_depth_results([Path(p) for p in result_dirs])
+    markdown = write_depth_folder(out, document, per_frame_text(rows), label or Path(out).name)
+    return document, markdown

@@ -7,8 +7,9 @@ For each run of each row (:mod:`bench.experiments`) it resolves the checkpoint (
    (adapter, options, checkpoint sha256, package version); a frame already there is reused only while
    the sha256 of its input images and calibration is unchanged, so an interrupted run resumes and
    frame subsets or shards share the entry;
-2. scores the cached predictions with the run's protocol through the same commands a user runs
-   (``monosf score`` / ``monosf score-depth``), into a **result cache** entry keyed by the prediction
+2. scores the cached predictions with the run's protocol with the functions behind ``monosf score`` /
+   ``monosf score-depth`` (:func:`bench.score_outputs.score_to_folder`,
+   :func:`bench.depth_outputs.score_depth_folder`), into a **result cache** entry keyed by the prediction
    key, the protocol, the GT files' hashes and the frame list;
 3. copies the result to ``RESULTS/<experiment>/<row>/<run>/`` (what ``monosf tables`` reads) with the
    measured runtime (median seconds per frame of ``adapter.predict``) added as the ``runtime`` metric.
@@ -353,32 +354,35 @@ class Runner:
     def _score(
         self, run: Run, data: Path | EigenTestData, predictions: Path, frames: list[str], out: Path
     ) -> None:
+        """Score exactly this run's frames of the cached predictions into the result folder ``out``."""
+        import sys
         import tempfile
 
-        from bench.cli import main
+        from bench.depth_outputs import score_depth_folder
+        from bench.score_outputs import score_to_folder
 
         if isinstance(data, EigenTestData):
             return self._score_eigen(run, data, predictions, frames, out)
-        frame_spec = ",".join(str(int(f)) for f in frames)
         if run.protocol in SCENE_FLOW_PROTOCOLS:
-            args = ["score", str(data), str(predictions), "--out", str(out), "--protocol", run.protocol]
-            args += ["--frames", frame_spec, "--quiet", "--workers", str(max(1, self.config.threads))]
-            code = main([*args, *(["--error-maps"] if self.config.error_maps else [])])
-        else:
-            with tempfile.TemporaryDirectory(prefix="monosf-depth-") as tmp:
-                for frame_id in frames:  # exactly this run's frames, whatever else the cache holds
-                    (Path(tmp) / f"{frame_id}_10.npz").symlink_to(predictions / f"{frame_id}_10.npz")
-                code = main(["score-depth", str(data), tmp, "--protocol", run.protocol, "--out", str(out)])
-        if code != 0:
-            raise InputError(f"scoring {run.adapter} with {run.protocol} failed (exit {code})")
+            # This process has run models and OpenCV: its workers come from a fork server, never a fork.
+            score_to_folder(
+                data, predictions, out, frames, protocol=run.protocol, workers=max(1, self.config.threads),
+                error_maps=self.config.error_maps, note=lambda text: print(f"note: {text}", file=sys.stderr),
+            )  # fmt: skip
+            return None
+        with tempfile.TemporaryDirectory(prefix="monosf-depth-") as tmp:
+            for frame_id in frames:  # exactly this run's frames, whatever else the cache holds
+                (Path(tmp) / f"{frame_id}_10.npz").symlink_to(predictions / f"{frame_id}_10.npz")
+            score_depth_folder(str(data), tmp, str(out), run.protocol, frames=frames)
+        return None
 
     def _score_eigen(
         self, run: Run, data: EigenTestData, predictions: Path, frames: list[str], out: Path
     ) -> None:
-        """``monosf score-depth`` on exactly this run's frames: their predictions, split lines and GT maps."""
+        """Score-depth exactly this run's frames: their predictions, split lines and GT maps."""
         import tempfile
 
-        from bench.cli import main
+        from bench.depth_outputs import score_depth_folder
 
         with tempfile.TemporaryDirectory(prefix="monosf-eigen-") as tmp:
             folder = Path(tmp) / "predictions"
@@ -386,15 +390,14 @@ class Runner:
             for frame_id in frames:
                 (folder / f"{frame_id}_10.npz").symlink_to(predictions / f"{frame_id}_10.npz")
             split, gt = eigen_data.write_subset(data, frames, Path(tmp))
-            args = ["score-depth", str(gt), str(folder), "--protocol", run.protocol, "--split", str(split)]
-            code = main([*args, "--calib", str(data.raw_root), "--out", str(out)])
-        if code != 0:
-            raise InputError(f"scoring {run.adapter} with {run.protocol} failed (exit {code})")
+            score_depth_folder(
+                str(gt), str(folder), str(out), run.protocol, split=str(split), calib=str(data.raw_root)
+            )
 
 
 def merge_shards(results_dir: Path, experiment: Experiment) -> list[str]:
     """Merge ``RESULTS/.shards/<experiment>/<row>/<run>/*`` into ``RESULTS/<experiment>/<row>/<run>/``."""
-    from bench.cli import main
+    from bench.score_outputs import merge_result_folders
 
     merged = []
     root = results_dir / ".shards" / experiment.id
@@ -409,8 +412,7 @@ def merge_shards(results_dir: Path, experiment: Experiment) -> list[str]:
         if len(counts) != 1 or len(shards) != int(next(iter(counts))):
             raise InputError(f"{run_dir}: incomplete shard set ({', '.join(p.name for p in shards)})")
         destination = results_dir / experiment.id / run_dir.parent.name / run_dir.name
-        if main(["merge", *map(str, shards), "--out", str(destination), "--quiet"]) != 0:
-            raise InputError(f"{run_dir}: merging failed")
+        merge_result_folders(shards, destination)
         shard_documents = [json.loads((p / "metrics.json").read_text()) for p in shards]
         runtimes = [d["metrics"].get("runtime") for d in shard_documents]
         runtimes = [r for r in runtimes if r is not None]

@@ -1,4 +1,7 @@
-"""The output folder of ``monosf score`` / ``monosf merge``, and reading a result back.
+"""The output folder of ``monosf score`` / ``monosf merge``, writing it, and reading a result back.
+
+:func:`score_to_folder` (score a prediction folder into a result folder) and :func:`merge_result_folders`
+(shard results into one) are what the commands and the runner (:mod:`bench.runner`) call.
 
 ```
 OUT/devkit/stats_<benchmark>.txt            the devkit's files, byte-identical
@@ -14,14 +17,19 @@ from __future__ import annotations
 
 import csv
 import json
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from bench.atomic import atomic_output_dir
 from bench.provenance import digest_of_hashes, environment
 from metrics import devkit_files, kitti
 from metrics.errors import InputError
-from metrics.kitti_folder import PROTOCOL_CARDS, FolderScore
+from metrics.kitti_folder import PROTOCOL_CARDS, FolderScore, score_folder
+from metrics.kitti_layout import GroundTruthFolder, PredictionSource, open_ground_truth
 from reports import kitti_table
 
 SCHEMA = "monosf-bench/kitti-scene-flow/1"
@@ -104,3 +112,145 @@ def load_result(out_dir: str | Path) -> tuple[FolderScore, dict]:
     except (KeyError, TypeError, ValueError) as error:
         raise InputError(f"{path}: malformed result ({error})") from None
     return score, document
+
+
+@dataclass(frozen=True)
+class ErrorMapWriter:
+    """Runs in the scoring workers: writes a frame's error and colour images under ``directory``."""
+
+    directory: Path
+
+    def __call__(self, frame_id, gt, pred) -> None:
+        from metrics.interpolation import interpolate_background
+        from reports import error_maps
+
+        height, width = gt.shape
+
+        def dense(name: str, channels: int = 1):
+            sparse = gt.maps[name]
+            values = np.zeros((height * width, channels), dtype=np.float32)
+            valid = np.zeros(height * width, dtype=bool)
+            values[sparse.index] = sparse.values.reshape(len(sparse.index), channels)
+            valid[sparse.index] = True
+            shape = (height, width) if channels == 1 else (height, width, channels)
+            return values.reshape(shape), valid.reshape(height, width)
+
+        name = f"{frame_id}_10.png"
+        for folder, noc, occ in (
+            ("disp_0", "disp_noc_0", "disp_occ_0"),
+            ("disp_1", "disp_noc_1", "disp_occ_1"),
+        ):
+            if getattr(pred, folder) is None:
+                continue
+            prediction = getattr(pred, folder)
+            values, valid = prediction.dense(), prediction.valid
+            filled, filled_valid = interpolate_background(values, valid)
+            filled[~filled_valid] = -1.0
+            image = error_maps.disparity_error_image(filled, dense(noc)[0], dense(occ)[0])
+            error_maps.write_rgb(self.directory / f"errors_{folder}" / name, image)
+            shown = np.where(valid, values, np.nan)
+            error_maps.write_rgb(
+                self.directory / f"colour_{folder}" / name,
+                error_maps.disparity_colour(shown, float(dense(occ)[0].max()) or None),
+            )
+        if pred.flow is not None:
+            values, valid = pred.flow.dense(), pred.flow.valid
+            filled, filled_valid = interpolate_background(values, valid)
+            filled[~filled_valid] = 0.0
+            gt_noc, valid_noc = dense("flow_noc", 2)
+            gt_occ, valid_occ = dense("flow_occ", 2)
+            image = error_maps.flow_error_image(filled, gt_noc, valid_noc, gt_occ, valid_occ)
+            error_maps.write_rgb(self.directory / "errors_flow" / name, image)
+            shown = np.where(valid[..., None], values, np.nan)
+            error_maps.write_rgb(self.directory / "colour_flow" / name, error_maps.flow_colour(shown))
+
+
+def score_to_folder(
+    gt: GroundTruthFolder | str | os.PathLike,
+    pred: PredictionSource | str | os.PathLike,
+    out: str | os.PathLike,
+    frames: list[str] | None = None,
+    *,
+    protocol: str = "devkit",
+    workers: int = 1,
+    gt_cache: str | os.PathLike | None = None,
+    error_maps: bool = False,
+    on_frame: Callable[[str], None] | None = None,
+    note: Callable[[str], None] | None = None,
+    fork_workers: bool = False,
+) -> dict:
+    """Score ``pred`` against ``gt`` and write the result folder ``out`` atomically (module docstring).
+
+    Args:
+        gt, pred: folders (or a prediction .zip), or already opened ones.
+        frames: frame ids to score (default: every GT frame); each must have GT.
+        protocol, workers, gt_cache, on_frame, fork_workers: as :func:`metrics.kitti_folder.score_folder`.
+        error_maps: also write error and colour images under ``out/error_maps/``.
+        note: receives one-line remarks on the inputs (predictions without GT, no ``obj_map/``).
+
+    Returns:
+        The metrics.json document.
+    """
+    gt = gt if isinstance(gt, GroundTruthFolder) else open_ground_truth(gt)
+    pred = pred if isinstance(pred, PredictionSource) else PredictionSource(pred)
+    if frames is None:
+        selected = list(gt.frame_ids)
+    else:
+        known = set(gt.frame_ids)
+        unknown = [f for f in frames if f not in known]
+        if unknown:
+            shown = ", ".join(unknown[:10]) + (" ..." if len(unknown) > 10 else "")
+            raise InputError(f"{gt.root}: no ground truth for {len(unknown)} frame(s): {shown}")
+        selected = list(frames)
+    extra = pred.check_complete(selected)
+    if note is not None:
+        if extra and frames is None:
+            note(f"{len(extra)} prediction frame(s) have no ground truth and are ignored")
+        if not gt.has_obj_map and protocol == "devkit":
+            note(f"{gt.root}/obj_map/ missing: every pixel scored as background, fg reported as n/a")
+    with atomic_output_dir(out) as staging:
+        hook = ErrorMapWriter(staging / "error_maps") if error_maps else None
+        score = score_folder(
+            gt, pred, selected, protocol=protocol, workers=workers, gt_cache=gt_cache,
+            on_frame=on_frame, frame_hook=hook, fork_workers=fork_workers,
+        )  # fmt: skip
+        sources = {"gt": str(Path(gt.root).resolve()), "pred": str(pred.location.resolve())}
+        document = write_score(staging, score, sources)
+    return document
+
+
+def merge_score_folders(result_dirs: list[str | os.PathLike], out: str | os.PathLike) -> dict:
+    """Write the exact merge of ``monosf score`` results of disjoint frame sets to ``out``; returns its
+    metrics.json document. Every result must have been scored against the same GT and prediction folders."""
+    loaded = [load_result(path) for path in result_dirs]
+    sources = [document.get("provenance", {}).get("sources", {}) for _, document in loaded]
+    for path, source in zip(result_dirs[1:], sources[1:], strict=True):
+        if source != sources[0]:
+            raise InputError(f"{path}: scored against other GT/prediction folders than {result_dirs[0]}")
+    merged = FolderScore.merge(score for score, _ in loaded)
+    with atomic_output_dir(out) as staging:
+        return write_score(staging, merged, sources[0])
+
+
+def is_depth_result(path: str | os.PathLike) -> bool:
+    """Whether ``path`` holds a ``monosf score-depth`` result (else it is read as a scene-flow result)."""
+    from bench.depth_merge import SCHEMA as DEPTH_SCHEMA
+
+    try:
+        return json.loads((Path(path) / "metrics.json").read_text()).get("schema") == DEPTH_SCHEMA
+    except (OSError, ValueError, AttributeError):
+        return False  # load_result reports the problem
+
+
+def merge_result_folders(result_dirs: list[str | os.PathLike], out: str | os.PathLike) -> tuple[dict, str]:
+    """Merge shard results (all scene-flow or all depth, as the first one) into ``out``.
+
+    Returns:
+        (the metrics.json document, its summary table as text).
+    """
+    if is_depth_result(result_dirs[0]):
+        from bench.depth_merge import merge_depth_folders
+
+        return merge_depth_folders(result_dirs, out)
+    document = merge_score_folders(result_dirs, out)
+    return document, kitti_table.to_text(document["metrics"], document["protocol"]["name"])

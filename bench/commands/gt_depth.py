@@ -27,33 +27,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import io
+    from bench.depth_outputs import write_gt_depths
 
-    from bench.atomic import atomic_write_bytes
-    from bench.progress import progress
-    from metrics import calib
-    from metrics.gt_depths_file import save_gt_depths
-    from metrics.kitti_raw import date_calib_path
-    from metrics.splits import read_split
-    from metrics.velodyne import velodyne_depth_map
-
-    frames = read_split(args.split)
-    maps, fx = [], []
-    for frame in progress(frames, label="gt-depth"):
-        cam_to_cam = date_calib_path(args.raw_root, frame.date, "calib_cam_to_cam")
-        velo_to_cam = date_calib_path(args.raw_root, frame.date, "calib_velo_to_cam")
-        # monodepth2 always projects into camera 2; a right-camera ("r") frame uses camera 3 here.
-        maps.append(
-            velodyne_depth_map(
-                frame.velodyne_path(args.raw_root), cam_to_cam, velo_to_cam, args.depth_axis, frame.camera
-            )
-        )
-        fx.append(calib.focal_length(cam_to_cam, frame.camera))
-    buffer = io.BytesIO()
-    save_gt_depths(buffer, maps, [f.frame_id for f in frames], args.depth_axis, fx)
-    atomic_write_bytes(args.out, buffer.getvalue())
-    sizes = sorted({m.shape for m in maps})
+    shapes = write_gt_depths(args.raw_root, args.split, args.out, args.depth_axis)
+    sizes = sorted(set(shapes))
     print(
-        f"wrote {len(maps)} GT depth map(s) ({args.depth_axis}; sizes {', '.join(f'{h}x{w}' for h, w in sizes)}) to {args.out}"
+        f"wrote {len(shapes)} GT depth map(s) ({args.depth_axis}; sizes {', '.join(f'{h}x{w}' for h, w in sizes)}) to {args.out}"
     )
     return 0

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass
-from pathlib import Path
 
 NAME = "score"
 HELP = "score disp_0/ disp_1/ flow/ predictions (folder or .zip) against KITTI 2015 scene-flow ground truth"
@@ -26,63 +24,12 @@ def add_arguments(parser) -> None:
     )
 
 
-@dataclass(frozen=True)
-class ErrorMapWriter:
-    """Runs in the scoring workers: writes a frame's error images into the staging folder."""
-
-    directory: Path
-
-    def __call__(self, frame_id, gt, pred) -> None:
-        import numpy as np
-
-        from metrics.interpolation import interpolate_background
-        from reports import error_maps
-
-        height, width = gt.shape
-
-        def dense(name: str, channels: int = 1):
-            sparse = gt.maps[name]
-            values = np.zeros((height * width, channels), dtype=np.float32)
-            valid = np.zeros(height * width, dtype=bool)
-            values[sparse.index] = sparse.values.reshape(len(sparse.index), channels)
-            valid[sparse.index] = True
-            shape = (height, width) if channels == 1 else (height, width, channels)
-            return values.reshape(shape), valid.reshape(height, width)
-
-        name = f"{frame_id}_10.png"
-        for folder, noc, occ in (
-            ("disp_0", "disp_noc_0", "disp_occ_0"),
-            ("disp_1", "disp_noc_1", "disp_occ_1"),
-        ):
-            if getattr(pred, folder) is None:
-                continue
-            prediction = getattr(pred, folder)
-            values, valid = prediction.dense(), prediction.valid
-            filled, filled_valid = interpolate_background(values, valid)
-            filled[~filled_valid] = -1.0
-            image = error_maps.disparity_error_image(filled, dense(noc)[0], dense(occ)[0])
-            error_maps.write_rgb(self.directory / f"errors_{folder}" / name, image)
-            shown = np.where(valid, values, np.nan)
-            error_maps.write_rgb(
-                self.directory / f"colour_{folder}" / name,
-                error_maps.disparity_colour(shown, float(dense(occ)[0].max()) or None),
-            )
-        if pred.flow is not None:
-            values, valid = pred.flow.dense(), pred.flow.valid
-            filled, filled_valid = interpolate_background(values, valid)
-            filled[~filled_valid] = 0.0
-            gt_noc, valid_noc = dense("flow_noc", 2)
-            gt_occ, valid_occ = dense("flow_occ", 2)
-            image = error_maps.flow_error_image(filled, gt_noc, valid_noc, gt_occ, valid_occ)
-            error_maps.write_rgb(self.directory / "errors_flow" / name, image)
-            shown = np.where(valid[..., None], values, np.nan)
-            error_maps.write_rgb(self.directory / "colour_flow" / name, error_maps.flow_colour(shown))
-
-
 def _safe_to_fork(args) -> bool:
-    """Whether scoring workers may be forked from this process: only a process started for this command,
-    which has run nothing multi-threaded (the runner and tests call the command in-process, after models
-    and OpenCV baselines whose thread pools would make forked children deadlock)."""
+    """Whether scoring workers may be forked from this process: only a process started for this command
+    (the console script), which has run nothing multi-threaded. Anything else, a test calling ``main([...])``
+    or a library caller, may have run torch or OpenCV thread pools (whose native threads are invisible to
+    ``threading``) that would make forked children deadlock; those get a fork server. The runner calls
+    :func:`bench.score_outputs.score_to_folder` itself and always uses the fork server."""
     import threading
 
     return (
@@ -93,12 +40,10 @@ def _safe_to_fork(args) -> bool:
 
 
 def run(args) -> int:
-    from bench.atomic import atomic_output_dir
     from bench.frames import parse_frame_spec
     from bench.progress import ProgressBar
-    from bench.score_outputs import write_score
+    from bench.score_outputs import score_to_folder
     from metrics.errors import InputError
-    from metrics.kitti_folder import score_folder
     from metrics.kitti_layout import PredictionSource, open_ground_truth
     from reports import kitti_table
 
@@ -106,27 +51,15 @@ def run(args) -> int:
         raise InputError(f"--workers {args.workers}: need at least 1")
     gt = open_ground_truth(args.gt_dir)
     pred = PredictionSource(args.pred_dir)
-    frames = parse_frame_spec(args.frames, list(gt.frame_ids))
-    extra = pred.check_complete(frames)
-    if extra and args.frames is None:
-        print(f"note: {len(extra)} prediction frame(s) have no ground truth and are ignored", file=sys.stderr)
-    if not gt.has_obj_map and args.protocol == "devkit":
-        print(
-            f"note: {gt.root}/obj_map/ missing: every pixel scored as background, fg reported as n/a",
-            file=sys.stderr,
-        )
-
-    with atomic_output_dir(args.out) as staging:
-        hook = ErrorMapWriter(staging / "error_maps") if args.error_maps else None
-        bar = ProgressBar(len(frames), label="score")
-        score = score_folder(
-            gt, pred, frames, protocol=args.protocol, workers=args.workers, gt_cache=args.gt_cache,
-            on_frame=lambda _frame: bar.update(), frame_hook=hook, fork_workers=_safe_to_fork(args),
-        )  # fmt: skip
-        bar.close()
-        sources = {"gt": str(Path(args.gt_dir).resolve()), "pred": str(Path(args.pred_dir).resolve())}
-        document = write_score(staging, score, sources)
-    if not args.quiet:  # the runner scores quietly into staging folders whose names mean nothing to a user
+    frames = None if args.frames is None else parse_frame_spec(args.frames, list(gt.frame_ids))
+    bar = ProgressBar(len(gt.frame_ids) if frames is None else len(frames), label="score")
+    document = score_to_folder(
+        gt, pred, args.out, frames, protocol=args.protocol, workers=args.workers, gt_cache=args.gt_cache,
+        error_maps=args.error_maps, on_frame=lambda _frame: bar.update(),
+        note=lambda text: print(f"note: {text}", file=sys.stderr), fork_workers=_safe_to_fork(args),
+    )  # fmt: skip
+    bar.close()
+    if not args.quiet:
         print(kitti_table.to_text(document["metrics"], args.protocol), end="")
         print(f"results in {args.out}", file=sys.stderr)
     return 0

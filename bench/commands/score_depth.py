@@ -1,13 +1,9 @@
-"""``monosf score-depth``: monocular depth errors under a named, explicit protocol."""
+"""``monosf score-depth``: monocular depth errors under a named, explicit protocol
+(:func:`bench.depth_outputs.score_depth_folder`)."""
 
 from __future__ import annotations
 
 import argparse
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    from metrics.depth import DepthProtocol
-    from metrics.depth_scoring import DepthResult
 
 NAME = "score-depth"
 HELP = (
@@ -63,101 +59,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--label", help="row label in the tables (default: the PRED folder name)")
 
 
-def _protocol(args: argparse.Namespace) -> DepthProtocol:
-    from metrics.depth import get_protocol
-
-    changes = {
-        name: value
-        for name, value in (
-            ("crop", args.crop),
-            ("min_depth", args.min_depth),
-            ("max_depth", args.max_depth),
-            ("median_scaling", args.median_scaling),
-            ("scale", args.scale),
-            ("baseline", args.baseline),
-            ("gt_depth_axis", args.gt_depth_axis),
-            ("gt_disparity", args.gt_disparity),
-        )
-        if value is not None
-    }
-    if args.scale is not None and args.median_scaling is None:
-        changes["median_scaling"] = False
-    protocol = get_protocol(args.protocol)
-    if args.gt_disparity is not None and protocol.gt_disparity is None:
-        from metrics.errors import InputError
-
-        raise InputError(f"--gt-disparity: protocol {protocol.name} does not use GT disparity")
-    return protocol.vary(**changes) if changes else protocol
-
-
-def _per_frame_csv(result: DepthResult) -> str:
-    from metrics.depth import METRIC_NAMES
-
-    lines = [",".join(("frame", "pixels", "scale_ratio") + METRIC_NAMES)]
-    for score in result.frames:
-        ratio = "" if score.scale_ratio is None else repr(score.scale_ratio)
-        lines.append(
-            ",".join(
-                [score.frame_id, str(score.pixels), ratio] + [repr(score.errors[m]) for m in METRIC_NAMES]
-            )
-        )
-    return "\n".join(lines) + "\n"
-
-
 def run(args: argparse.Namespace) -> int:
-    import json
-    from pathlib import Path
+    from bench.depth_outputs import score_depth_folder
 
-    from bench.atomic import atomic_output_dir
-    from bench.progress import progress
-    from bench.provenance import digest_of_hashes, environment, sha256_file
-    from metrics.depth_inputs import open_ground_truth, open_predictions
-    from metrics.depth_scoring import score_depth_sets
-    from metrics.splits import read_split
-    from reports.depth_table import render_latex, render_markdown
-
-    protocol = _protocol(args)
-    split = read_split(args.split) if args.split else None
-    gt = open_ground_truth(args.gt, protocol, split, args.calib)
-    predictions = open_predictions(args.pred, args.pred_format)
-    result = score_depth_sets(gt, predictions, protocol, lambda ids: progress(ids, label="score-depth"))
-
-    arguments = {k: v for k, v in vars(args).items() if not k.startswith("_")}
-    document = {
-        "schema": "monosf-bench/depth/1",
-        "kind": "depth",
-        "protocol": protocol.card(),
-        "protocol_summary": protocol.summary(),
-        "metrics": result.metrics,
-        "frames": [s.frame_id for s in result.frames],
-        "pixels": int(sum(s.pixels for s in result.frames)),
-        "scale_ratios": result.scale_ratios(),
-        "provenance": {
-            "gt": {
-                "path": str(Path(args.gt).resolve()),
-                "kind": gt.kind,
-                "digest": digest_of_hashes(gt.hashes),
-                "files": dict(sorted(gt.hashes.items())),
-            },
-            "predictions": {
-                "path": str(Path(args.pred).resolve()),
-                "kind": predictions.kind,
-                "digest": digest_of_hashes(predictions.hashes),
-                "files": dict(sorted(predictions.hashes.items())),
-            },
-            "split": None
-            if not args.split
-            else {"path": str(Path(args.split).resolve()), "sha256": sha256_file(args.split)},
-            "arguments": arguments,
-            "environment": environment(),
-        },
-    }
-    label = args.label or Path(args.pred).resolve().name
-    markdown = render_markdown(document, label)
-    with atomic_output_dir(args.out) as staging:
-        (staging / "metrics.json").write_text(json.dumps(document, indent=2) + "\n")
-        (staging / "per_frame.csv").write_text(_per_frame_csv(result))
-        (staging / "table.md").write_text(markdown)
-        (staging / "table.tex").write_text(render_latex(document, label))
+    _, markdown = score_depth_folder(
+        args.gt, args.pred, args.out, args.protocol, split=args.split, calib=args.calib,
+        pred_format=args.pred_format, crop=args.crop, min_depth=args.min_depth, max_depth=args.max_depth,
+        median_scaling=args.median_scaling, scale=args.scale, baseline=args.baseline,
+        gt_depth_axis=args.gt_depth_axis, gt_disparity=args.gt_disparity, label=args.label,
+    )  # fmt: skip
     print(markdown, end="")
     return 0

@@ -160,7 +160,8 @@ def _worker_main(
         try:
             conn.send(reply)
         except Exception as error:  # a result that does not pickle: pickling fails before anything is sent
-            conn.send((index, False, _Failure.of(error)))
+            problem = WorkerError(f"a worker's result cannot be sent back: {type(error).__name__}: {error}")
+            conn.send((index, False, _Failure.of(problem)))
 
 
 def _describe_exit(code: int | None) -> str:
@@ -265,7 +266,10 @@ class WorkerPool:
         def feed(worker: int) -> None:
             while todo and len(busy[worker]) < _IN_FLIGHT:
                 index, item = todo.pop()
-                self._conns[worker].send((index, item))
+                try:
+                    self._conns[worker].send((index, item))
+                except OSError:  # BrokenPipeError: the worker is gone
+                    self._raise_died(worker)
                 busy[worker].append(index)
 
         for worker in busy:

@@ -66,13 +66,10 @@ def outlier_changes(gt_dir: Path, fp32_dir: Path, bf16_dir: Path, frame_id: str)
 
 
 def score(gt_dir: Path, pred_dir: Path, out_dir: Path) -> dict:
-    """``monosf score GT PRED --out OUT`` (devkit protocol); its flat metrics dict."""
-    from bench.cli import main
+    """Score ``pred_dir`` into ``out_dir`` as ``monosf score`` does (devkit protocol); its flat metrics dict."""
+    from bench.score_outputs import score_to_folder
 
-    code = main(["score", str(gt_dir), str(pred_dir), "--out", str(out_dir), "--quiet"])
-    if code != 0:
-        raise RuntimeError(f"monosf score exited {code}")
-    return json.loads((out_dir / "metrics.json").read_text())["metrics"]
+    return score_to_folder(gt_dir, pred_dir, out_dir)["metrics"]
 
 
 def run(checkpoint: Path, out: Path, threads: int) -> dict:

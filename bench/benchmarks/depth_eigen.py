@@ -2,7 +2,8 @@
 
 GT is one ``gt_depths.npz`` (as ``monosf gt-depth`` writes it, frame ids of the real Eigen split when
 ../shared is there), predictions are dense float32 ``<id>.npy`` depth maps. Scoring runs through
-``bench.cli.main``, exactly the CLI's code path (reading, hashing, scoring, writing the result folder).
+:func:`bench.depth_outputs.score_depth_folder`, the code path of the CLI command (reading, hashing, scoring,
+writing the result folder).
 
     python -m bench.benchmarks.depth_eigen [--frames 697] [--threads 2] [--protocol eigen] [--workdir DIR]
 """
@@ -75,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     pin_threads(args.threads)
 
-    from bench.cli import main as cli
+    from bench.depth_outputs import score_depth_folder
 
     root = Path(args.workdir) if args.workdir else Path(tempfile.mkdtemp(prefix="depth-bench-"))
     try:
@@ -87,26 +88,13 @@ def main(argv: list[str] | None = None) -> int:
             gt_file, pred_dir = make_dataset(root, args.frames)
             elapsed = time.perf_counter() - start
             print(f"synthetic set: {args.frames} frames {HEIGHT}x{WIDTH} in {elapsed:.1f} s ({root})")
-        extra = ["--gt-depth-axis", "lidar-x"] if args.protocol == "eigen-selfmonosf" else []
+        axis = "lidar-x" if args.protocol == "eigen-selfmonosf" else None
         times, cpu = [], []
         for _ in range(args.repeat):
             start, start_cpu = time.perf_counter(), time.process_time()
-            code = cli(
-                [
-                    "score-depth",
-                    str(gt_file),
-                    str(pred_dir),
-                    "--protocol",
-                    args.protocol,
-                    "--out",
-                    str(root / "out"),
-                    *extra,
-                ]
-            )
+            score_depth_folder(gt_file, pred_dir, root / "out", args.protocol, gt_depth_axis=axis)
             times.append(time.perf_counter() - start)
             cpu.append(time.process_time() - start_cpu)
-            if code != 0:
-                return code
         # CPU seconds (all threads of this process) show the work when other processes share the cores.
         print(f"score-depth --protocol {args.protocol}: {args.frames} frames, {args.threads} core(s): "
               f"best {min(times):.2f} s wall, runs {', '.join(f'{t:.2f}' for t in times)} s; "

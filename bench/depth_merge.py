@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 from pathlib import Path
 
-from bench.output_paths import legacy_layout
+from bench.output_paths import OutputClaim, legacy_layout
 from metrics.depth import METRIC_NAMES, mean_errors
 from metrics.depth_scoring import scale_ratio_summary
 from metrics.errors import InputError
@@ -68,3 +69,21 @@ def merge_depth_results(result_dirs: list[Path]) -> tuple[dict, list[dict]]:
 def per_frame_text(rows: list[dict]) -> str:
     header = ["frame", "pixels", "scale_ratio", *METRIC_NAMES]
     return "\n".join([",".join(header)] + [",".join(row[c] for c in header) for row in rows]) + "\n"
+
+
+def merge_depth_folders(
+    result_dirs: list[str | os.PathLike], out: OutputClaim | str | os.PathLike, label: str | None = None
+) -> tuple[dict, str]:
+    """Write the merge of depth shard results (given in frame order) to the folder ``out``.
+
+    Returns:
+        (the metrics.json document, the Markdown table; its row label is ``label``, default ``out``'s name).
+    """
+    from bench.depth_outputs import write_depth_folder
+    from bench.score_outputs import claim_merge_folder
+
+    if not isinstance(out, OutputClaim):
+        out = claim_merge_folder(result_dirs, out)
+    document, rows = merge_depth_results([Path(p) for p in result_dirs])
+    markdown = write_depth_folder(out, document, per_frame_text(rows), label or out.path.name)
+    return document, markdown

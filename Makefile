@@ -26,4 +26,4 @@ format: install
 	$(BIN)/ruff format . && $(BIN)/ruff check --fix .
 
 bench: install
-	$(BIN)/python -m bench.benchmarks.scoring
+	$(BIN)/python -m monosf.bench.perf.benchmarks.scoring

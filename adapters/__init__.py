@@ -1,2 +1,2 @@
-"""Models and prediction sources behind one small interface (:mod:`adapters.base`), found by name
-through a lazy registry (:mod:`adapters.registry`)."""
+"""Models and prediction sources behind one small interface (:mod:`monosf.adapters.base`), found by name
+through a lazy registry (:mod:`monosf.adapters.registry`)."""

@@ -5,18 +5,18 @@ Each adapter family lists its specs in its own ``specs.py``; this file only gath
 
 from __future__ import annotations
 
-from adapters.baselines.specs import SPECS as _BASELINES
-from adapters.registry import AdapterSpec
-from adapters.reported.specs import SPECS as _REPORTED
-from adapters.selfmonosf.specs import SPECS as _SELFMONOSF
-from adapters.selfmonosf_variants.specs import SPECS as _SELFMONOSF_VARIANTS
+from monosf.adapters.baselines.specs import SPECS as _BASELINES
+from monosf.adapters.registry import AdapterSpec
+from monosf.adapters.reported.specs import SPECS as _REPORTED
+from monosf.adapters.selfmonosf.specs import SPECS as _SELFMONOSF
+from monosf.adapters.selfmonosf_variants.specs import SPECS as _SELFMONOSF_VARIANTS
 
 FOLDER = AdapterSpec(
     name="folder",
     kind="folder",
     task="scene-flow",
     description="Existing predictions in KITTI submission format (disp_0/, disp_1/, flow/), e.g. published outputs.",
-    factory="adapters.folder:FolderAdapter",
+    factory="monosf.adapters.folder:FolderAdapter",
     options={"path": "required; the prediction folder"},
 )
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from adapters.base import Adapter, FramePair, Prediction
-from adapters.prediction_files import read_prediction_folder
-from metrics.errors import InputError
+from monosf.adapters.base import Adapter, FramePair, Prediction
+from monosf.adapters.io.prediction_files import read_prediction_folder
+from monosf.metrics.errors import InputError
 
 
 class FolderAdapter(Adapter):

@@ -23,8 +23,7 @@ import zlib
 from pathlib import Path
 
 import numpy as np
-
-from metrics.errors import InputError
+from monosf.metrics.errors import InputError
 
 GOLDEN_GAMMA = np.uint64(0x9E3779B97F4A7C15)
 _MIX1 = np.uint64(0xBF58476D1CE4E5B9)

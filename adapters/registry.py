@@ -1,4 +1,4 @@
-"""A lazy registry of adapters: built-in ones from :mod:`adapters.catalog`, third-party ones from the
+"""A lazy registry of adapters: built-in ones from :mod:`monosf.adapters.catalog`, third-party ones from the
 entry-point group ``monosf.adapters``.
 
 Nothing is imported until an adapter is created: a spec names its factory as ``"module:callable"``.
@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass, field
 from importlib import metadata
 from typing import Any
 
-from metrics.errors import InputError
+from monosf.metrics.errors import InputError
 
 ENTRY_POINT_GROUP = "monosf.adapters"
 KINDS = ("model", "folder", "reported")
@@ -31,7 +31,7 @@ class AdapterSpec:
     factory: str  # "package.module:callable", called as factory(checkpoint=..., **options)
     checkpoints: tuple[str, ...] = ()  # official checkpoint file names it is meant for
     # Official checkpoint name (one of ``checkpoints``) -> (size in bytes, sha256) as published or measured
-    # on the released file; a file of that name must match (adapters.checkpoint_files). Only verified values.
+    # on the released file; a file of that name must match (monosf.adapters.io.checkpoint_files). Only verified values.
     checkpoint_digests: dict[str, tuple[int, str]] = field(default_factory=dict)
     options: dict[str, str] = field(default_factory=dict)  # option name -> "default; meaning"
     needs_checkpoint: bool = False
@@ -87,7 +87,7 @@ def _discover() -> dict[str, AdapterSpec]:
     global _specs
     if _specs is not None:
         return _specs
-    from adapters.catalog import BUILTIN
+    from monosf.adapters.catalog import BUILTIN
 
     specs = {spec.name: spec for spec in BUILTIN}
     _problems.clear()

@@ -14,11 +14,10 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from metrics import devkit_files, kitti, selfmonosf_protocol
-from metrics.allocator import keep_freed_memory
-from metrics.errors import InputError
-from metrics.frame_data import (
+from monosf.metrics.errors import InputError
+from monosf.metrics.io.kitti_layout import GroundTruthFolder, PredictionSource, open_ground_truth
+from monosf.metrics.kitti import devkit_files, scene_flow, selfmonosf_protocol
+from monosf.metrics.kitti.frame_data import (
     FrameGroundTruth,
     decode_ground_truth,
     file_label,
@@ -26,9 +25,9 @@ from metrics.frame_data import (
     read_gt_bytes,
     read_prediction,
 )
-from metrics.gt_cache import GroundTruthCache
-from metrics.kitti_layout import GroundTruthFolder, PredictionSource, open_ground_truth
-from metrics.worker_pool import WorkerPool
+from monosf.metrics.kitti.gt_cache import GroundTruthCache
+from monosf.metrics.parallel.allocator import keep_freed_memory
+from monosf.metrics.parallel.worker_pool import WorkerPool
 
 PROTOCOLS = ("devkit", "selfmonosf")
 
@@ -57,7 +56,7 @@ class FolderScore:
     """Per-frame counts of one scoring run.
 
     ``counts[name]`` is an (n_frames, k) int64 array: for the devkit protocol ``name`` is a devkit
-    benchmark (``disp_occ_0`` ...) and k = 12 (:data:`metrics.kitti.COUNT_FIELDS`); for the
+    benchmark (``disp_occ_0`` ...) and k = 12 (:data:`monosf.metrics.kitti.scene_flow.COUNT_FIELDS`); for the
     selfmonosf protocol ``name`` is D1/D2/Fl/SF and k = 2 (outliers, GT pixels).
     """
 
@@ -81,7 +80,7 @@ class FolderScore:
             return {f"{m}-all": v for m, v in selfmonosf_protocol.figures(self.counts).items()}
         out: dict[str, float | None] = {}
         for name in self.counts:
-            bench = kitti.BENCHMARK_BY_NAME[name]
+            bench = scene_flow.BENCHMARK_BY_NAME[name]
             suffix = "" if bench.gt == "occ" else "-noc"
             values = self.devkit_stats(name)
             for column, value in zip(devkit_files.STATS_COLUMNS, values, strict=True):
@@ -102,7 +101,7 @@ class FolderScore:
                     row[f"{name}-pixels"] = px
                     row[f"{name}-all"] = 100.0 * err / max(px, 1)
                     continue
-                for field_name, value in zip(kitti.COUNT_FIELDS, counts[i], strict=True):
+                for field_name, value in zip(scene_flow.COUNT_FIELDS, counts[i], strict=True):
                     row[f"{name}:{field_name}"] = int(value)
                 figures = devkit_files.stats_from_counts(counts[i])
                 for column, value in zip(devkit_files.STATS_COLUMNS, figures, strict=True):
@@ -184,7 +183,7 @@ def _score_one(job: _Job, frame_id: str):
     if job.protocol == "selfmonosf":
         counts = selfmonosf_protocol.score_frame(gt, pred)
     else:
-        counts = kitti.score_frame(gt, pred)
+        counts = scene_flow.score_frame(gt, pred)
     if job.frame_hook is not None:
         job.frame_hook(frame_id, gt, pred)
     hashes = {f"gt/{k}": v for k, v in gt.file_hashes.items()}
@@ -208,7 +207,7 @@ def _worker_context(fork: bool):
 
     A parent whose torch / OpenMP / OpenCV thread pools have run (a model or baseline predicted in the same
     process, as in ``monosf run``) can deadlock forked children; a fork server starts clean. Workers of
-    either kind exit with their parent (:mod:`metrics.worker_pool`).
+    either kind exit with their parent (:mod:`monosf.metrics.parallel.worker_pool`).
     """
     methods = multiprocessing.get_all_start_methods()
     if fork and "fork" in methods:
@@ -237,7 +236,7 @@ def score_folder(
         gt, pred: folders (or a prediction .zip), or already opened ones.
         protocol: ``"devkit"`` (default, exact) or ``"selfmonosf"`` (the paper code's arithmetic).
         workers: processes decoding and scoring frames in parallel; results keep frame order.
-        gt_cache: folder for decoded GT (see :mod:`metrics.gt_cache`).
+        gt_cache: folder for decoded GT (see :mod:`monosf.metrics.kitti.gt_cache`).
         on_frame: called with each frame id as its result arrives (progress display).
         frame_hook: called in the worker with ``(frame_id, gt, pred)`` after scoring (error maps).
         fork_workers: start workers by forking this process (saves ~0.3 s); only for a process that has

@@ -1,6 +1,6 @@
-"""The bundled sample of this repository's own accuracy gate (``tests/test_ci_gate.py``).
+"""The bundled sample of this repository's own accuracy gate (``tests/bench/gate/test_ci_gate.py``).
 
-The sample is made, not stored: the synthetic KITTI-format scene of :mod:`bench.synthetic_scene`
+The sample is made, not stored: the synthetic KITTI-format scene of :mod:`monosf.bench.data.synthetic_scene`
 (``SAMPLE``; frame i depends only on (seed, i), so it is the same on every run), predicted by the
 weight-free baselines of ``ADAPTERS`` and scored with the devkit protocol. The committed baselines
 ``tests/baselines/<adapter>.json`` hold only what ``monosf check`` compares: the flat metrics, the
@@ -18,8 +18,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from bench.cli import main
-from bench.synthetic_scene import make_scene_flow_dataset
+from monosf.bench.cli import main
+from monosf.bench.data.synthetic_scene import make_scene_flow_dataset
 
 SAMPLE = {"n_frames": 3, "height": 64, "width": 208, "seed": 0}
 ADAPTERS = ("opencv-stereo", "zero-flow")
@@ -54,7 +54,7 @@ def baseline_document(score_dir: Path, adapter: str) -> dict:
         "metrics": document["metrics"],
         "frames": document["frames"],
         "sample": {
-            "generator": "bench.synthetic_scene.make_scene_flow_dataset",
+            "generator": "monosf.bench.data.synthetic_scene.make_scene_flow_dataset",
             **SAMPLE,
             "adapter": adapter,
         },

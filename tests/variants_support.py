@@ -37,7 +37,7 @@ def demo_image_path(suffix: str):
 
 def hash_checkpoint(folder: str, directory) -> str:
     """An official-layout checkpoint of hash weights for the manifest of ``folder``, written in ``directory``."""
-    from adapters.hash_weights import read_manifest, write_hash_checkpoint
+    from monosf.adapters.hash_weights import read_manifest, write_hash_checkpoint
 
     rows = read_manifest(variant_dir(folder) / "manifest.tsv")
     return str(write_hash_checkpoint(rows, directory / f"{folder}_hash.ckpt"))

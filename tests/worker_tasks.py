@@ -1,4 +1,4 @@
-"""Tasks for the worker-pool tests (tests/test_reliability_processes.py), in a module with light imports:
+"""Tasks for the worker-pool tests (tests/metrics/parallel/test_processes_reliability.py), in a module with light imports:
 each fork-server worker imports it to unpickle its task."""
 
 from __future__ import annotations
@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 import signal
 
-from metrics.errors import InputError
+from monosf.metrics.errors import InputError
 
 
 class UnpicklableError(Exception):

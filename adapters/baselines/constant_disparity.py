@@ -13,11 +13,10 @@ import os
 from pathlib import Path
 
 import numpy as np
-
-from adapters.base import Adapter, FramePair, Prediction
-from bench.provenance import digest_of_hashes, sha256_files
-from metrics import kitti_png
-from metrics.errors import InputError
+from monosf.adapters.base import Adapter, FramePair, Prediction
+from monosf.bench.results.provenance import digest_of_hashes, sha256_files
+from monosf.metrics.errors import InputError
+from monosf.metrics.io import kitti_png
 
 
 def median_gt_disparity(gt_dir: str | os.PathLike) -> tuple[float, list[str], int, list[Path]]:

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import cv2
-
-from adapters.base import Adapter, FramePair, Prediction
-from adapters.baselines.opencv_flow_core import check_flow_options, flow_parameters, optical_flow
+from monosf.adapters.base import Adapter, FramePair, Prediction
+from monosf.adapters.baselines.opencv_flow_core import check_flow_options, flow_parameters, optical_flow
 
 
 class OpenCVFlow(Adapter):

@@ -8,8 +8,7 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
-
-from metrics.errors import InputError
+from monosf.metrics.errors import InputError
 
 DIS_PRESETS = {
     "ultrafast": cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST,

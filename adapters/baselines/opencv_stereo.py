@@ -16,10 +16,14 @@ import math
 
 import cv2
 import numpy as np
-
-from adapters.base import Adapter, FramePair, Prediction
-from adapters.baselines.opencv_flow_core import check_flow_options, flow_parameters, optical_flow, to_gray
-from metrics.errors import InputError
+from monosf.adapters.base import Adapter, FramePair, Prediction
+from monosf.adapters.baselines.opencv_flow_core import (
+    check_flow_options,
+    flow_parameters,
+    optical_flow,
+    to_gray,
+)
+from monosf.metrics.errors import InputError
 
 # Reference: 128 disparities at KITTI's full width (1242 px); "auto" scales it with the image width.
 FULL_WIDTH = 1242

@@ -6,8 +6,7 @@ Its Fl equals the share of GT pixels whose flow magnitude exceeds 3 px and 5 % o
 from __future__ import annotations
 
 import numpy as np
-
-from adapters.base import Adapter, FramePair, Prediction
+from monosf.adapters.base import Adapter, FramePair, Prediction
 
 
 class ZeroFlow(Adapter):

@@ -31,7 +31,7 @@ import re
 from dataclasses import dataclass
 from importlib import resources
 
-from metrics.errors import InputError
+from monosf.metrics.errors import InputError
 
 CSV_NAME = "published.csv"
 COLUMNS = (

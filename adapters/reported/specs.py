@@ -8,8 +8,8 @@ from __future__ import annotations
 
 from collections import defaultdict
 
-from adapters.registry import AdapterSpec
-from adapters.reported.published import PublishedValue, load_published, method_slug
+from monosf.adapters.registry import AdapterSpec
+from monosf.adapters.reported.published import PublishedValue, load_published, method_slug
 
 PREFIX = "reported:"
 _SCENE_FLOW_METRICS = {"D2-all", "SF-all"}
@@ -51,7 +51,7 @@ def build_specs(values: tuple[PublishedValue, ...] | list[PublishedValue]) -> li
                 kind="reported",
                 task=_task({value.metric for value in group}),
                 description=f"Published numbers of {first.method} [{cite}] in {_table_list(tables)} (cannot predict).",
-                factory="adapters.reported.published:published_for",
+                factory="monosf.adapters.reported.published:published_for",
                 inputs="stereo" if any(value.group == "stereo" for value in group) else "monocular",
             )
         )

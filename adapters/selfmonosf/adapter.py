@@ -27,13 +27,12 @@ from pathlib import Path
 
 import numpy as np
 import torch
-
-from adapters.base import Adapter, FramePair, Prediction
-from adapters.selfmonosf.checkpoint import CheckpointInfo, load_checkpoint
-from adapters.selfmonosf.fast_forward import FastTestTimeForward, bf16_supported
-from adapters.selfmonosf.intrinsics import resolve_intrinsics
-from adapters.selfmonosf.network import MonoSceneFlow, two_pass_forward
-from adapters.selfmonosf.pipeline import (
+from monosf.adapters.base import Adapter, FramePair, Prediction
+from monosf.adapters.selfmonosf.checkpoint import CheckpointInfo, load_checkpoint
+from monosf.adapters.selfmonosf.fast_forward import FastTestTimeForward, bf16_supported
+from monosf.adapters.selfmonosf.intrinsics import resolve_intrinsics
+from monosf.adapters.selfmonosf.network import MonoSceneFlow, two_pass_forward
+from monosf.adapters.selfmonosf.pipeline import (
     NETWORK_HEIGHT,
     NETWORK_WIDTH,
     network_arguments,
@@ -41,9 +40,9 @@ from adapters.selfmonosf.pipeline import (
     run_evaluation,
     run_test_time,
 )
-from adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD, ROBUST_MASK_THRESHOLD
-from metrics.allocator import keep_freed_memory
-from metrics.errors import InputError
+from monosf.adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD, ROBUST_MASK_THRESHOLD
+from monosf.metrics.errors import InputError
+from monosf.metrics.parallel.allocator import keep_freed_memory
 
 DEFAULT_MASK_THRESHOLD = ROBUST_MASK_THRESHOLD
 BACKENDS = ("torch", "onnx")
@@ -131,9 +130,9 @@ class SelfMonoSFAdapter(Adapter):
         self._intrinsics_sources: collections.Counter[str] = collections.Counter()
 
     def _onnx_pass(self, onnx_model: str | os.PathLike | None):
-        from adapters.selfmonosf.onnx_backend import OnnxPass
-        from adapters.selfmonosf.onnx_export import export_onnx
-        from bench.provenance import sha256_file
+        from monosf.adapters.selfmonosf.onnx_backend import OnnxPass
+        from monosf.adapters.selfmonosf.onnx_export import export_onnx
+        from monosf.bench.results.provenance import sha256_file
 
         if onnx_model is None:  # export this checkpoint now; the session keeps the graph in memory
             with tempfile.TemporaryDirectory(prefix="selfmonosf-onnx-") as tmp:

@@ -3,7 +3,7 @@
 Accepted layouts: the official ``CheckpointSaver`` file ``{'epoch': int, 'state_dict': {...}, <metrics>}``
 whose keys carry the ``_model.`` prefix of ``ModelAndLoss``, or a bare state dict (with or without the
 prefix). Files are read with ``torch.load(weights_only=True)``, so no code in a checkpoint is executed, and
-only after :func:`adapters.checkpoint_files.read_verified` has checked them (zip CRC-32s, the official size
+only after :func:`monosf.adapters.io.checkpoint_files.read_verified` has checked them (zip CRC-32s, the official size
 and sha256 where the registry knows them): every model adapter loads its weights through this module.
 """
 
@@ -15,10 +15,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import torch
+from monosf.adapters.io.checkpoint_files import read_verified
+from monosf.metrics.errors import InputError
 from torch import nn
-
-from adapters.checkpoint_files import read_verified
-from metrics.errors import InputError
 
 MODEL_PREFIX = "_model."
 

@@ -1,6 +1,6 @@
 """The 81-channel cost volume as batched matrix products over width tiles (the CPU-fast formulation).
 
-Same quantity as :func:`adapters.selfmonosf.correlation.correlation`:
+Same quantity as :func:`monosf.adapters.selfmonosf.correlation.correlation`:
 
     corr[dy, dx](y, x) = (1 / C) * sum_c f1[c, y, x] * f2[c, y + dy, x + dx],   dy, dx in -r..r,
 
@@ -26,8 +26,7 @@ from collections.abc import Sequence
 
 import torch
 import torch.nn.functional as F
-
-from adapters.selfmonosf.correlation import MAX_DISPLACEMENT
+from monosf.adapters.selfmonosf.correlation import MAX_DISPLACEMENT
 
 
 def tile_width(width: int, dtype: torch.dtype = torch.float32) -> int:

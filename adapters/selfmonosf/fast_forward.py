@@ -27,9 +27,9 @@ What differs from the reference arrangement, and why each keeps the outputs (to 
   output goes to float32 at once); the residual sums, the sigmoid, the warping geometry and grid sampling, and
   all post-processing stay float32. Running the heads in bf16 saves 8-11 % of the bf16 forward and raises the
   mean drift against fp32 by 5-30 % of itself, with no change in D1 / D2 outlier status (README,
-  ``bench/benchmarks/bf16_drift.py``): their inputs are bf16 already.
+  ``bench/perf/benchmarks/bf16_drift.py``): their inputs are bf16 already.
 
-Every stage is an ``nn.Module`` so :mod:`bench.stage_timing` can attribute time to it (see :func:`stages`).
+Every stage is an ``nn.Module`` so :mod:`monosf.bench.perf.stage_timing` can attribute time to it (see :func:`stages`).
 """
 
 from __future__ import annotations
@@ -38,13 +38,12 @@ import copy
 
 import torch
 import torch.nn.functional as F
+from monosf.adapters.selfmonosf import postprocess
+from monosf.adapters.selfmonosf.correlation_matmul import correlation_matmul
+from monosf.adapters.selfmonosf.layers import DISP_SCALE, LRELU_SLOPE
+from monosf.adapters.selfmonosf.network import NUM_LEVELS, QUANTITIES, MonoSceneFlow, output_sizes, resize_as
+from monosf.adapters.selfmonosf.warping import warp_by_scene_flow
 from torch import nn
-
-from adapters.selfmonosf import postprocess
-from adapters.selfmonosf.correlation_matmul import correlation_matmul
-from adapters.selfmonosf.layers import DISP_SCALE, LRELU_SLOPE
-from adapters.selfmonosf.network import NUM_LEVELS, QUANTITIES, MonoSceneFlow, output_sizes, resize_as
-from adapters.selfmonosf.warping import warp_by_scene_flow
 
 PRECISIONS = {"fp32": torch.float32, "bf16": torch.bfloat16}
 # batch layout: 0 = t, 1 = t mirrored, 2 = t+1, 3 = t+1 mirrored; SWAP[s] = sample s's partner frame
@@ -266,7 +265,7 @@ class FastTestTimeForward(nn.Module):
         self.postprocess = FlipPostProcess()
 
     def stages(self) -> dict[str, list[nn.Module]]:
-        """The modules of each stage, for :class:`bench.stage_timing.StageTimer`."""
+        """The modules of each stage, for :class:`monosf.bench.perf.stage_timing.StageTimer`."""
         return {
             "pyramid": [self.pyramid],
             "correlation": [self.cost_volume],

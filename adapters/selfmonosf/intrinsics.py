@@ -8,8 +8,7 @@ image width (ARCHITECTURE.md section 1.2). The five P_rect_02 left 3 x 3 blocks 
 from __future__ import annotations
 
 import numpy as np
-
-from metrics.errors import InputError
+from monosf.metrics.errors import InputError
 
 # width -> (calibration date, fx, cx, fy, cy) of P_rect_02
 _BY_WIDTH: dict[int, tuple[str, float, float, float, float]] = {

@@ -13,11 +13,9 @@ from dataclasses import dataclass
 
 import torch
 import torch.nn.functional as F
-from torch import nn
-
-from adapters.selfmonosf import postprocess
-from adapters.selfmonosf.correlation import correlation
-from adapters.selfmonosf.layers import (
+from monosf.adapters.selfmonosf import postprocess
+from monosf.adapters.selfmonosf.correlation import correlation
+from monosf.adapters.selfmonosf.layers import (
     DISP_SCALE,
     LRELU_SLOPE,
     PYRAMID_CHANNELS,
@@ -26,7 +24,8 @@ from adapters.selfmonosf.layers import (
     SceneFlowDecoder,
     UpConv,
 )
-from adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD, SceneFlowWarp
+from monosf.adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD, SceneFlowWarp
+from torch import nn
 
 NUM_LEVELS = 5
 CORRELATION_CHANNELS = 81

@@ -7,9 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
-
-from adapters.selfmonosf.network import NUM_LEVELS, QUANTITIES
-from adapters.selfmonosf.onnx_export import (
+from monosf.adapters.selfmonosf.network import NUM_LEVELS, QUANTITIES
+from monosf.adapters.selfmonosf.onnx_export import (
     GRAPH_KIND,
     INPUT_NAMES,
     META_CHECKPOINT,
@@ -17,7 +16,7 @@ from adapters.selfmonosf.onnx_export import (
     META_THRESHOLD,
     OUTPUT_NAMES,
 )
-from metrics.errors import InputError
+from monosf.metrics.errors import InputError
 
 
 class OnnxPass:

@@ -4,7 +4,7 @@ The graph is one ``run_pwc`` pass at the fixed network size 1 x 3 x 256 x 832: i
 ``image_t1`` (RGB / 255, already resized) and ``k_t``, ``k_t1`` (1 x 3 x 3, K scaled to 256 x 832); outputs
 ``flow_f_<i>``, ``flow_b_<i>``, ``disp_l1_<i>``, ``disp_l2_<i>`` for i = 0..4 (finest first). The test-time
 forward runs it twice (normal and mirrored inputs) and blends the passes in PyTorch
-(:func:`adapters.selfmonosf.network.two_pass_forward`), so the post-processing code is shared by both backends
+(:func:`monosf.adapters.selfmonosf.network.two_pass_forward`), so the post-processing code is shared by both backends
 and the graph is half the size of a two-pass export.
 
 torch 2.13's default exporter (``dynamo=True``) needs ``onnxscript``, which is not a dependency here; the
@@ -19,10 +19,9 @@ import warnings
 from pathlib import Path
 
 import torch
+from monosf.adapters.selfmonosf.network import NUM_LEVELS, QUANTITIES, MonoSceneFlow
+from monosf.adapters.selfmonosf.pipeline import NETWORK_HEIGHT, NETWORK_WIDTH
 from torch import nn
-
-from adapters.selfmonosf.network import NUM_LEVELS, QUANTITIES, MonoSceneFlow
-from adapters.selfmonosf.pipeline import NETWORK_HEIGHT, NETWORK_WIDTH
 
 OPSET = 17
 INPUT_NAMES = ("image_t", "image_t1", "k_t", "k_t1")

@@ -24,9 +24,8 @@ from collections.abc import Callable
 
 import numpy as np
 import torch
-
-from adapters.selfmonosf import geometry
-from adapters.selfmonosf.network import resize_as
+from monosf.adapters.selfmonosf import geometry
+from monosf.adapters.selfmonosf.network import resize_as
 
 NETWORK_HEIGHT = 256
 NETWORK_WIDTH = 832

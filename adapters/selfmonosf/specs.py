@@ -1,8 +1,8 @@
-"""Registry entry of the ``selfmonosf`` adapter (imported by :mod:`adapters.catalog`; imports nothing heavy)."""
+"""Registry entry of the ``selfmonosf`` adapter (imported by :mod:`monosf.adapters.catalog`; imports nothing heavy)."""
 
 from __future__ import annotations
 
-from adapters.registry import AdapterSpec
+from monosf.adapters.registry import AdapterSpec
 
 SPECS: list[AdapterSpec] = [
     AdapterSpec(
@@ -11,7 +11,7 @@ SPECS: list[AdapterSpec] = [
         task="scene-flow",
         description="Self-Supervised Monocular Scene Flow (Hur & Roth, CVPR 2020): official checkpoints, "
         "official test-time pipeline (256x832, flip post-processing), CPU PyTorch or onnxruntime.",
-        factory="adapters.selfmonosf.adapter:SelfMonoSFAdapter",
+        factory="monosf.adapters.selfmonosf.adapter:SelfMonoSFAdapter",
         checkpoints=(
             "checkpoint_kitti_split.ckpt",
             "checkpoint_eigen_split.ckpt",

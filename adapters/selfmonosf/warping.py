@@ -17,9 +17,8 @@ from __future__ import annotations
 
 import torch
 import torch.nn.functional as F
+from monosf.adapters.selfmonosf import geometry
 from torch import nn
-
-from adapters.selfmonosf import geometry
 
 OFFICIAL_MASK_THRESHOLD = 1.0
 ROBUST_MASK_THRESHOLD = 0.999

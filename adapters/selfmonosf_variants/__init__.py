@@ -15,7 +15,7 @@ key and shape check (ARCHITECTURE.md section 9):
   the paper's ablation models (adapter + official checkpoint path, e.g. the loss ablations).
 
 Correlation, scene-flow warping, the network blocks, checkpoint loading, the two-pass flip forward and the
-test-time pipeline are the main model's (:mod:`adapters.selfmonosf`).
+test-time pipeline are the main model's (:mod:`monosf.adapters.selfmonosf`).
 
 Importing this package imports nothing heavy.
 """

@@ -12,7 +12,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from metrics.errors import InputError
+from monosf.metrics.errors import InputError
 
 FULL_MODEL_KITTI = "full_model_kitti/checkpoint_kitti_split.ckpt"
 

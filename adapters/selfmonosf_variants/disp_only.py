@@ -13,9 +13,7 @@ It is kept here, uncalled, so that checkpoints load with a strict key check.
 from __future__ import annotations
 
 import torch
-from torch import nn
-
-from adapters.selfmonosf.layers import (
+from monosf.adapters.selfmonosf.layers import (
     CONTEXT_CHANNELS,
     CONTEXT_DILATIONS,
     DECODER_CHANNELS,
@@ -26,7 +24,14 @@ from adapters.selfmonosf.layers import (
     conv,
     conv_stack,
 )
-from adapters.selfmonosf.network import DECODER_FEATURE, NUM_LEVELS, finest_first, resize_as, two_pass_forward
+from monosf.adapters.selfmonosf.network import (
+    DECODER_FEATURE,
+    NUM_LEVELS,
+    finest_first,
+    resize_as,
+    two_pass_forward,
+)
+from torch import nn
 
 
 class DisparityDecoder(nn.Module):

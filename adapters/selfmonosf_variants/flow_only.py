@@ -11,9 +11,7 @@ flow by the size ratio (:func:`evaluation_flow`).
 from __future__ import annotations
 
 import torch
-from torch import nn
-
-from adapters.selfmonosf.layers import (
+from monosf.adapters.selfmonosf.layers import (
     CONTEXT_CHANNELS,
     CONTEXT_DILATIONS,
     DECODER_CHANNELS,
@@ -23,16 +21,17 @@ from adapters.selfmonosf.layers import (
     conv,
     conv_stack,
 )
-from adapters.selfmonosf.network import (
+from monosf.adapters.selfmonosf.network import (
     CORRELATION_CHANNELS,
     DECODER_FEATURE,
     NUM_LEVELS,
     finest_first,
     resize_as,
 )
-from adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD
-from adapters.selfmonosf_variants.flow_warping import FlowWarp
-from adapters.selfmonosf_variants.pwc_common import cost_volume
+from monosf.adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD
+from monosf.adapters.selfmonosf_variants.flow_warping import FlowWarp
+from monosf.adapters.selfmonosf_variants.pwc_common import cost_volume
+from torch import nn
 
 
 class OpticalFlowDecoder(nn.Module):

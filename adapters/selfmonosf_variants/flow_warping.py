@@ -8,16 +8,15 @@ Features x (B x C x h x w) are sampled at the base grid moved by the flow (pixel
 with bilinear ``grid_sample``, zero padding and align_corners=True (the only behaviour of PyTorch 1.2,
 which the official code was written for). As in the scene-flow warp, a pixel is kept only where an
 all-ones map samples to >= ``mask_threshold``; the official code hard-codes 1.0, whose float32 rounding
-cliff makes levels >= 1 depend on arithmetic order (see :mod:`adapters.selfmonosf.warping`).
+cliff makes levels >= 1 depend on arithmetic order (see :mod:`monosf.adapters.selfmonosf.warping`).
 """
 
 from __future__ import annotations
 
 import torch
 import torch.nn.functional as F
+from monosf.adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD
 from torch import nn
-
-from adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD
 
 
 def base_grid(batch: int, height: int, width: int, like: torch.Tensor) -> torch.Tensor:

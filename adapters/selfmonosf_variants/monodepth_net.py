@@ -19,8 +19,7 @@ from __future__ import annotations
 import torch
 import torch.nn as nn
 import torch.nn.functional as F
-
-from adapters.selfmonosf_variants.camconv import NUM_MAPS, camconv_maps, prepend_maps
+from monosf.adapters.selfmonosf_variants.camconv import NUM_MAPS, camconv_maps, prepend_maps
 
 
 class ConvBnElu(nn.Module):

@@ -7,7 +7,7 @@
 2. K (of the original H x W) is scaled by (256 / H, 512 / W); the flipped K has cx -> 512 - cx.
 3. The network sees the batch [image, mirrored image] (with [K, flipped K] for CAM-Convs); the finest
    disparities of the two are blended by the border blend of the main model (``disp_l1_pp``).
-4. At the original H x W, as for the main model (:func:`adapters.selfmonosf.pipeline.disparity_outputs`):
+4. At the original H x W, as for the main model (:func:`monosf.adapters.selfmonosf.pipeline.disparity_outputs`):
    disparity d = resize(disp_l1_pp, bilinear, align_corners=True) * W pixels; depth = clamp(fx * 0.54 / d,
    1e-3, 80) where d > 0 (fx * 0.54 / (d + 1) elsewhere, as the official code writes it), original fx.
 
@@ -18,10 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 import torch
-
-from adapters.selfmonosf import geometry, postprocess
-from adapters.selfmonosf.pipeline import disparity_outputs, image_to_tensor
-from adapters.selfmonosf_variants.monodepth_net import MonoDepthModel
+from monosf.adapters.selfmonosf import geometry, postprocess
+from monosf.adapters.selfmonosf.pipeline import disparity_outputs, image_to_tensor
+from monosf.adapters.selfmonosf_variants.monodepth_net import MonoDepthModel
 
 MONODEPTH_HEIGHT = 256
 MONODEPTH_WIDTH = 512

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import torch
 import torch.nn.functional as F
-
-from adapters.selfmonosf.correlation import correlation
-from adapters.selfmonosf.layers import LRELU_SLOPE
+from monosf.adapters.selfmonosf.correlation import correlation
+from monosf.adapters.selfmonosf.layers import LRELU_SLOPE
 
 
 def cost_volume(f1: torch.Tensor, f2: torch.Tensor) -> torch.Tensor:

@@ -5,7 +5,7 @@ ARCHITECTURE.md section 9. The decoder input becomes [corr (81), maps (6), featu
 maps of its last initialisation: at level 0 the forward direction gets frame t's K and the backward
 direction frame t+1's, and every later level uses frame t+1's K for both (the pipeline passes equal K).
 
-Everything else is the main model (:class:`adapters.selfmonosf.network.MonoSceneFlow`); only its decoders
+Everything else is the main model (:class:`monosf.adapters.selfmonosf.network.MonoSceneFlow`); only its decoders
 are replaced by :class:`CamConvDecoder`, which inserts the maps after the 81 correlation channels.
 """
 
@@ -13,11 +13,10 @@ from __future__ import annotations
 
 import torch
 import torch.nn.functional as F
-
-from adapters.selfmonosf.layers import SceneFlowDecoder
-from adapters.selfmonosf.network import CORRELATION_CHANNELS, MonoSceneFlow
-from adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD
-from adapters.selfmonosf_variants.camconv import NUM_MAPS, camconv_maps
+from monosf.adapters.selfmonosf.layers import SceneFlowDecoder
+from monosf.adapters.selfmonosf.network import CORRELATION_CHANNELS, MonoSceneFlow
+from monosf.adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD
+from monosf.adapters.selfmonosf_variants.camconv import NUM_MAPS, camconv_maps
 
 
 class CamConvMaps:

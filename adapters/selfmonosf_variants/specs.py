@@ -1,4 +1,4 @@
-"""Registry entries of the Self-Mono-SF ablation models (imported by :mod:`adapters.catalog`; data only).
+"""Registry entries of the Self-Mono-SF ablation models (imported by :mod:`monosf.adapters.catalog`; data only).
 
 Checkpoint names are those of the official ablation archive (``checkpoints/<folder>/<file>`` in the
 official eval scripts, ARCHITECTURE.md section 9).
@@ -6,9 +6,9 @@ official eval scripts, ARCHITECTURE.md section 9).
 
 from __future__ import annotations
 
-from adapters.registry import AdapterSpec
+from monosf.adapters.registry import AdapterSpec
 
-_FACTORY = "adapters.selfmonosf_variants.variant_adapters"
+_FACTORY = "monosf.adapters.selfmonosf_variants.variant_adapters"
 _MASK_OPTION = {
     "warp_mask_threshold": "0.999; warping validity threshold (1.0 = official rule, thread-count dependent)"
 }

@@ -12,11 +12,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import torch
+from monosf.adapters.selfmonosf.layers import CONTEXT_DILATIONS, conv, conv_stack
+from monosf.adapters.selfmonosf.network import DECODER_FEATURE, MonoSceneFlow
+from monosf.adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD
 from torch import nn
-
-from adapters.selfmonosf.layers import CONTEXT_DILATIONS, conv, conv_stack
-from adapters.selfmonosf.network import DECODER_FEATURE, MonoSceneFlow
-from adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD
 
 SPLIT_BASE_CONTEXT_CHANNELS = (89, 89, 89, 67, 44, 22)
 

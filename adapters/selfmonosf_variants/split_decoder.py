@@ -17,13 +17,17 @@ the final disparity is their sigmoid **without** the x0.3 factor (as released).
 from __future__ import annotations
 
 import torch
+from monosf.adapters.selfmonosf.layers import PYRAMID_CHANNELS, FeaturePyramid, UpConv, conv, conv_stack
+from monosf.adapters.selfmonosf.network import (
+    CORRELATION_CHANNELS,
+    NUM_LEVELS,
+    run_coarse_to_fine,
+    two_pass_forward,
+)
+from monosf.adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD, SceneFlowWarp
+from monosf.adapters.selfmonosf_variants.pwc_common import cost_volume
+from monosf.adapters.selfmonosf_variants.split_context import SeparateContextNetworks
 from torch import nn
-
-from adapters.selfmonosf.layers import PYRAMID_CHANNELS, FeaturePyramid, UpConv, conv, conv_stack
-from adapters.selfmonosf.network import CORRELATION_CHANNELS, NUM_LEVELS, run_coarse_to_fine, two_pass_forward
-from adapters.selfmonosf.warping import OFFICIAL_MASK_THRESHOLD, SceneFlowWarp
-from adapters.selfmonosf_variants.pwc_common import cost_volume
-from adapters.selfmonosf_variants.split_context import SeparateContextNetworks
 
 # k -> (shared trunk channels, per-branch channels)
 SPLIT_LAYOUTS: dict[int, tuple[tuple[int, ...], tuple[int, ...]]] = {

@@ -1,7 +1,7 @@
 """Adapters of the ablation models: official checkpoint in, the official evaluation outputs of each paper row out.
 
 * scene-flow variants (CamConv, Split_Cont, Split_Last1..5): the main model's test-time pipeline
-  (:func:`adapters.selfmonosf.pipeline.run_test_time`) -> disparity t (D1), disparity t+1 (D2), optical flow
+  (:func:`monosf.adapters.selfmonosf.pipeline.run_test_time`) -> disparity t (D1), disparity t+1 (D2), optical flow
   (Fl) and depth, exactly as for the main model;
 * ``selfmonosf-disp-only``: the same inputs and flip pass, disparity (D1) and depth only;
 * ``selfmonosf-flow-only``: one pass, no flip; optical flow only (``Eval_Flow_Only``);
@@ -18,21 +18,29 @@ import os
 
 import numpy as np
 import torch
+from monosf.adapters.base import Adapter, FramePair, Prediction
+from monosf.adapters.selfmonosf.adapter import (
+    DEFAULT_MASK_THRESHOLD,
+    check_threshold,
+    prediction_from_outputs,
+)
+from monosf.adapters.selfmonosf.checkpoint import load_checkpoint
+from monosf.adapters.selfmonosf.intrinsics import resolve_intrinsics
+from monosf.adapters.selfmonosf.pipeline import (
+    disparity_outputs,
+    network_arguments,
+    prepare_inputs,
+    run_test_time,
+)
+from monosf.adapters.selfmonosf_variants.disp_only import MonoSceneFlowDispOnly
+from monosf.adapters.selfmonosf_variants.flow_only import MonoSceneFlowFlowOnly, evaluation_flow
+from monosf.adapters.selfmonosf_variants.monodepth_net import MonoDepthModel
+from monosf.adapters.selfmonosf_variants.monodepth_pipeline import run_monodepth
+from monosf.adapters.selfmonosf_variants.sceneflow_camconv import MonoSceneFlowCamConv
+from monosf.adapters.selfmonosf_variants.split_context import MonoSceneFlowSplitContext
+from monosf.adapters.selfmonosf_variants.split_decoder import MonoSceneFlowSplitLast
+from monosf.metrics.errors import InputError
 from torch import nn
-
-from adapters.base import Adapter, FramePair, Prediction
-from adapters.selfmonosf.adapter import DEFAULT_MASK_THRESHOLD, check_threshold, prediction_from_outputs
-from adapters.selfmonosf.checkpoint import load_checkpoint
-from adapters.selfmonosf.intrinsics import resolve_intrinsics
-from adapters.selfmonosf.pipeline import disparity_outputs, network_arguments, prepare_inputs, run_test_time
-from adapters.selfmonosf_variants.disp_only import MonoSceneFlowDispOnly
-from adapters.selfmonosf_variants.flow_only import MonoSceneFlowFlowOnly, evaluation_flow
-from adapters.selfmonosf_variants.monodepth_net import MonoDepthModel
-from adapters.selfmonosf_variants.monodepth_pipeline import run_monodepth
-from adapters.selfmonosf_variants.sceneflow_camconv import MonoSceneFlowCamConv
-from adapters.selfmonosf_variants.split_context import MonoSceneFlowSplitContext
-from adapters.selfmonosf_variants.split_decoder import MonoSceneFlowSplitLast
-from metrics.errors import InputError
 
 
 def _image(tensor: torch.Tensor) -> np.ndarray:

@@ -7,9 +7,8 @@ the adapter is created.
 from __future__ import annotations
 
 import numpy as np
-
-from adapters.base import Adapter, FramePair, Prediction
-from adapters.registry import AdapterSpec
+from monosf.adapters.base import Adapter, FramePair, Prediction
+from monosf.adapters.registry import AdapterSpec
 
 
 def specs() -> list[AdapterSpec]:

@@ -1,5 +1,0 @@
-"""Benchmark scripts (``python -m bench.benchmarks.<name>``); timings live here, never in test assertions.
-
-The pytest-benchmark files (``test_*.py``) are not collected by the default test run (``testpaths =
-tests``); run them with ``pytest bench/benchmarks --benchmark-enable``.
-"""

@@ -1,0 +1,243 @@
+"""``monosf bench``: runtime of adapters on pinned CPU threads, against the convolution floor."""
+
+from __future__ import annotations
+
+import json
+
+from monosf.bench.cli.options import positive_count
+
+NAME = "bench"
+HELP = "time adapters' full test-time forward on N pinned threads (median, IQR, stages, peak RSS, conv floor)"
+SCHEMA = "monosf-bench/runtime/1"
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument(
+        "adapters", nargs="+", metavar="ADAPTER", help="adapter name(s) (see `monosf adapters`)"
+    )
+    parser.add_argument("--checkpoint", help="checkpoint file for the model adapters")
+    parser.add_argument("--threads", type=positive_count, default=2, help="compute threads (default: 2)")
+    parser.add_argument("--backend", choices=("torch", "onnx"), help="model backend, if the adapter has one")
+    parser.add_argument(
+        "--precision", choices=("fp32", "bf16"), help="model precision, if the adapter has one"
+    )
+    parser.add_argument("--runs", type=int, default=10, help="timed runs (default: 10)")
+    parser.add_argument("--warmup", type=int, default=3, help="untimed warm-up runs (default: 3)")
+    parser.add_argument(
+        "--stage-runs", type=int, default=3, help="instrumented runs for per-stage times (default: 3)"
+    )
+    parser.add_argument("--set", action="append", metavar="KEY=VALUE", help="adapter option (repeatable)")
+    parser.add_argument(
+        "--data", help="KITTI-style folder to take the frame pair from (default: synthetic pair)"
+    )
+    parser.add_argument("--frame", help="frame id in --data (default: the first)")
+    parser.add_argument("--no-floor", action="store_true", help="skip the convolution floor measurement")
+    parser.add_argument(
+        "--paired-rounds",
+        type=int,
+        default=10,
+        help="rounds of forward-then-floor timed side by side for a load-robust forward/floor (default 10; 0 = off)",
+    )
+    parser.add_argument(
+        "--clock",
+        choices=("wall", "cpu"),
+        default="wall",
+        help="wall time (default) or process CPU time (contention-robust on a shared host with --threads 1)",
+    )
+    parser.add_argument(
+        "--max-foreign",
+        type=float,
+        metavar="SHARE",
+        help="retake any timing during which other processes used more than SHARE (0-1) of our cores",
+    )
+    parser.add_argument(
+        "--patience",
+        type=float,
+        default=300.0,
+        metavar="SECONDS",
+        help="how long each measurement may wait for a quiet host with --max-foreign (default 300)",
+    )
+    parser.add_argument("--json", dest="json_out", metavar="OUT.json", help="write the result here")
+
+
+def _check(args) -> None:
+    from monosf.metrics.errors import InputError
+
+    if args.runs < 10:
+        raise InputError(f"--runs {args.runs}: at least 10 timed runs are needed for a median and IQR")
+    if args.warmup < 1:
+        raise InputError(f"--warmup {args.warmup}: at least one warm-up run is needed")
+    if args.stage_runs < 1:
+        raise InputError(f"--stage-runs {args.stage_runs}: must be >= 1")
+    if args.max_foreign is not None and not 0.0 <= args.max_foreign <= 1.0:
+        raise InputError(f"--max-foreign {args.max_foreign}: expected a share between 0 and 1")
+    if args.paired_rounds < 0:
+        raise InputError(f"--paired-rounds {args.paired_rounds}: must be >= 0")
+
+
+def _summary_line(result: dict) -> str:
+    name = result["adapter"].get("adapter", "?")
+    line = f"{name:<20} {result['mode']:<8} median {result['forward_median_s']:.4f} s  IQR {result['forward_iqr_s']:.4f} s"
+    if result["forward_over_floor"] is not None:
+        line += f"  forward/floor {result['forward_over_floor']:.3f}"
+    if result.get("forward_over_floor_paired") is not None:
+        line += f" (paired {result['forward_over_floor_paired']:.3f})"
+    line += f"  peak RSS {result['peak_rss_bytes'] / 2**20:.0f} MiB"
+    if result.get("evaluation_forward_median_s") is not None:
+        line += f"\n{'':<20} predict's evaluation-only forward  median {result['evaluation_forward_median_s']:.4f} s"
+        if result.get("evaluation_forward_over_floor") is not None:
+            line += f"  /floor {result['evaluation_forward_over_floor']:.3f}"
+    return line
+
+
+def _is_runtime_report(path) -> bool:
+    """Whether ``path`` is an earlier ``monosf bench --json`` file (a JSON document with our schema)."""
+    try:
+        document = json.loads(open(path, encoding="utf-8").read())
+    except (OSError, ValueError, UnicodeDecodeError):
+        return False
+    return isinstance(document, dict) and document.get("schema") == SCHEMA
+
+
+def run(args) -> int:
+    _check(args)
+    claim = None
+    if args.json_out:
+        from monosf.bench.cli.options import parse_set_options
+        from monosf.bench.results.output_paths import claim_output_file, path_options
+
+        inputs = [
+            ("--checkpoint", args.checkpoint),
+            ("--data", args.data),
+            *path_options(parse_set_options(args.set)),
+        ]
+        claim = claim_output_file(
+            args.json_out, "monosf bench", inputs, is_own=_is_runtime_report, option="--json"
+        )
+    from monosf.bench.perf.timing import pin_compute_threads
+
+    threads = pin_compute_threads(args.threads)
+
+    from monosf.adapters import registry
+    from monosf.adapters.io.kitti_frames import list_frames, load_pair
+    from monosf.bench.cli.options import parse_set_options
+    from monosf.bench.perf.conv_floor import measure_conv_floor
+    from monosf.bench.perf.forward_bench import benchmark_adapter, synthetic_pair
+    from monosf.bench.perf.matmul_bound import MATMUL_SIZE, measure_matmul_bound
+    from monosf.bench.perf.timing import environment_fingerprint
+    from monosf.bench.results.atomic import atomic_write_bytes
+    from monosf.metrics.errors import InputError
+
+    options = parse_set_options(args.set)
+    for flag in ("backend", "precision"):
+        if getattr(args, flag) is not None:
+            options[flag] = getattr(args, flag)
+    adapters = [registry.create(name, checkpoint=args.checkpoint, **options) for name in args.adapters]
+    needs_right = any(adapter.needs_right_images for adapter in adapters)
+    if args.data:
+        frames = list_frames(args.data)
+        frame_id = args.frame or frames[0]
+        if frame_id not in frames:
+            raise InputError(f"{args.data}: no frame {frame_id!r} in image_2/")
+        pair = load_pair(args.data, frame_id, right=needs_right)
+    else:
+        if needs_right:
+            raise InputError("a stereo adapter needs --data with image_3/ (the synthetic pair is monocular)")
+        pair = synthetic_pair()
+
+    load_before = environment_fingerprint()["load_average_1m"]
+    wants_floor = not args.no_floor and any(hasattr(adapter, "benchmark_forward") for adapter in adapters)
+    # The floor is measured before and after the adapters and the mean is used, so that a change of machine
+    # load during the run (other processes on a shared host) biases forward/floor less; both are kept.
+    quiet = {"max_foreign": args.max_foreign, "patience_s": args.patience}
+    floor_before = measure_conv_floor(clock=args.clock, **quiet) if wants_floor else None
+    bound_before = (
+        measure_matmul_bound(floor_before.gflop, clock=args.clock, **quiet) if wants_floor else None
+    )
+    results = [
+        benchmark_adapter(
+            adapter,
+            pair,
+            runs=args.runs,
+            warmup=args.warmup,
+            stage_runs=args.stage_runs,
+            paired_rounds=0 if args.no_floor else args.paired_rounds,
+            clock=args.clock,
+            **quiet,
+        )
+        for adapter in adapters
+    ]
+    floor_after = measure_conv_floor(clock=args.clock, **quiet) if wants_floor else None
+    bound_after = measure_matmul_bound(floor_after.gflop, clock=args.clock, **quiet) if wants_floor else None
+    floor_s = 0.5 * (floor_before.total_s + floor_after.total_s) if wants_floor else None
+    bound_s = 0.5 * (bound_before + bound_after) if wants_floor else None
+    if wants_floor:
+        print(
+            f"conv floor: {floor_s:.4f} s for {floor_before.gflop:.1f} GFLOP "
+            f"(before {floor_before.total_s:.4f} s, after {floor_after.total_s:.4f} s); "
+            f"the same GFLOP at fp32 matmul speed: {bound_s:.4f} s = {bound_s / floor_s:.3f} x floor"
+        )
+    for result in results:
+        if result["mode"] == "forward" and floor_s:
+            result["conv_floor_s"] = floor_s
+            result["forward_over_floor"] = result["forward_median_s"] / floor_s
+            if result.get("evaluation_forward_median_s") is not None:
+                result["evaluation_forward_over_floor"] = result["evaluation_forward_median_s"] / floor_s
+        print(_summary_line(result))
+        if result["stages_s"]:
+            print("  stages: " + ", ".join(f"{k} {v:.4f} s" for k, v in result["stages_s"].items()))
+
+    environment = environment_fingerprint()
+    environment["load_average_1m_before"] = load_before
+    report = {
+        "schema": SCHEMA,
+        "kind": "runtime",
+        "protocol": {
+            "threads": args.threads,
+            "runs": args.runs,
+            "warmup": args.warmup,
+            "stage_runs": args.stage_runs,
+            "paired_rounds": args.paired_rounds,
+            "clock": args.clock,
+            "max_foreign": args.max_foreign,
+            "patience_s": args.patience,
+            "backend": args.backend,
+            "precision": args.precision,
+            "options": options,
+            "pair": {"frame_id": pair.frame_id, "data": args.data, "size": list(pair.size)},
+            "conv_floor": "each convolution alone as an eager fp32 NCHW nn.Conv2d, median of 7 after 2 "
+            "warm-ups, times its executions, summed; measured before and after the adapters, mean used",
+            "matmul_bound": f"the floor's GFLOP at the rate of one {MATMUL_SIZE}-square fp32 torch.mm (median of 7 "
+            "after 2 warm-ups, before and after the adapters, mean used): a practical lower bound for any fp32 "
+            "implementation of these convolutions' arithmetic, so matmul_bound_over_floor bounds fp32 "
+            "forward_over_floor",
+            "evaluation_forward": "what predict runs where the adapter has a cheaper forward (Self-Mono-SF fast: "
+            "forward direction only, finest disp_l1_pp / flow_f_pp), same runs and warm-up; its ratio is to "
+            "the full forward's floor",
+        },
+        "conv_floor_s": floor_s,
+        "conv_floor_before_s": floor_before.total_s if floor_before else None,
+        "conv_floor_after_s": floor_after.total_s if floor_after else None,
+        "conv_floor": floor_before.as_dict() if floor_before else None,
+        "matmul_bound_s": bound_s,
+        "matmul_bound_over_floor": bound_s / floor_s if wants_floor else None,
+        "results": results,
+        "threads": threads,
+        "provenance": environment,
+    }
+    if len(results) == 1:  # the headline figures of a single-adapter run, also at the top level
+        for key in (
+            "forward_median_s",
+            "forward_iqr_s",
+            "forward_over_floor",
+            "forward_over_floor_paired",
+            "evaluation_forward_median_s",
+            "evaluation_forward_over_floor",
+            "stages_s",
+            "peak_rss_bytes",
+        ):
+            report[key] = results[0][key]
+    if claim is not None:
+        atomic_write_bytes(claim, (json.dumps(report, indent=2) + "\n").encode())
+        print(f"wrote {args.json_out}")
+    return 0

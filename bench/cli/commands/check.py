@@ -1,0 +1,88 @@
+"""``monosf check``: the CI regression gate. Exit 0 when no metric of RESULT is worse than the
+baseline's by more than its tolerance, 1 when one is (a diff table says which), 2 on unreadable or
+incomparable input."""
+
+from __future__ import annotations
+
+NAME = "check"
+HELP = "compare a result's metrics with a baseline (direction-aware tolerances); exit 1 on a regression"
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument(
+        "result", metavar="RESULT.json", help="metrics.json of the run under test (or its folder)"
+    )
+    parser.add_argument(
+        "--baseline", required=True, metavar="BASELINE.json", help="metrics.json to compare with"
+    )
+    parser.add_argument(
+        "--tolerance",
+        action="append",
+        default=[],
+        metavar="METRIC=PP",
+        help="allowed worsening of one metric, in its unit (percentage points for KITTI rates); repeatable",
+    )
+    parser.add_argument(
+        "--default-tolerance", type=float, default=0.0, metavar="PP", help="for metrics not named (default 0)"
+    )
+    parser.add_argument(
+        "--allow-missing",
+        action="store_true",
+        help="a metric the baseline has but the result lacks is not a failure",
+    )
+
+
+def parse_tolerances(items: list[str]) -> dict[str, float]:
+    """``["D1-all=0.5", ...]`` -> ``{"D1-all": 0.5}``; malformed items raise InputError."""
+    from monosf.metrics.errors import InputError
+
+    tolerances: dict[str, float] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        if not sep or not name:
+            raise InputError(f"--tolerance {item!r}: expected METRIC=PP, e.g. D1-all=0.5")
+        try:
+            tolerances[name] = float(text)
+        except ValueError:
+            raise InputError(f"--tolerance {item!r}: {text!r} is not a number") from None
+    return tolerances
+
+
+def run(args) -> int:
+    from monosf.bench.gate.regression import compare_metrics, diff_table, load_metrics
+    from monosf.metrics.errors import InputError
+
+    result = load_metrics(args.result)
+    baseline = load_metrics(args.baseline)
+    protocols = [
+        (doc.get("protocol") or {}).get("name") if isinstance(doc.get("protocol"), dict) else None
+        for doc in (result, baseline)
+    ]
+    if None not in protocols and protocols[0] != protocols[1]:
+        raise InputError(
+            f"{args.result}: protocol {protocols[0]!r} differs from the baseline's {protocols[1]!r} ({args.baseline})"
+        )
+    common = set(result["metrics"]) & set(baseline["metrics"])
+    if not common:
+        raise InputError(f"{args.result}: no metric in common with {args.baseline}")
+    if (
+        result.get("frames") is not None
+        and baseline.get("frames") is not None
+        and result["frames"] != baseline["frames"]
+    ):
+        print(f"warning: {args.result} and {args.baseline} cover different frames", flush=True)
+    report = compare_metrics(
+        result["metrics"],
+        baseline["metrics"],
+        parse_tolerances(args.tolerance),
+        default_tolerance=args.default_tolerance,
+        allow_missing=args.allow_missing,
+    )
+    print(diff_table(report), end="")
+    failures = report.failures
+    if failures:
+        names = ", ".join(c.metric for c in failures)
+        print(f"FAIL: {len(failures)} of {len(report.comparisons)} metric(s) worse than tolerated: {names}")
+        return 1
+    print(f"OK: {report.judged} metric(s) judged, none worse than tolerated")
+    return 0

@@ -1,0 +1,70 @@
+"""``monosf predict``: run an adapter over a KITTI folder and write its predictions."""
+
+from __future__ import annotations
+
+import json
+
+from monosf.bench.cli.options import positive_count
+
+NAME = "predict"
+# Predictions written before output markers existed (monosf.bench.results.output_paths) are replaced like marked ones.
+LEGACY_NAMES = ("prediction_info.json", "disp_0", "disp_1", "flow", "*_10.npz")
+HELP = "run an adapter on a KITTI 2015-style folder and write KITTI PNGs or npz predictions"
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--adapter", required=True, help="adapter name (see `monosf adapters`)")
+    parser.add_argument("--checkpoint", help="checkpoint file (.ckpt, official layout)")
+    parser.add_argument("--data", required=True, help="folder with image_2/<id>_10.png, <id>_11.png")
+    parser.add_argument("--out", required=True, help="output folder (written atomically)")
+    parser.add_argument("--format", choices=("kitti-png", "npz"), default="kitti-png")
+    parser.add_argument("--set", action="append", metavar="KEY=VALUE", help="adapter option (repeatable)")
+    parser.add_argument("--frames", help="frame numbers to run, e.g. 0-99,150 (default: all)")
+    parser.add_argument(
+        "--threads", type=positive_count, default=None, help="compute threads (default: all cores)"
+    )
+    parser.add_argument("--backend", choices=("torch", "onnx"), help="model backend, if the adapter has one")
+    parser.add_argument(
+        "--precision", choices=("fp32", "bf16"), help="model precision, if the adapter has one"
+    )
+
+
+def run(args) -> int:
+    from monosf.adapters import registry
+    from monosf.adapters.io.kitti_frames import list_frames, load_pair
+    from monosf.adapters.io.prediction_files import write_prediction
+    from monosf.bench.cli.options import parse_set_options
+    from monosf.bench.perf.threads import pin_threads
+    from monosf.bench.progress import progress
+    from monosf.bench.results.atomic import atomic_output_dir
+    from monosf.bench.results.output_paths import claim_output_dir, legacy_layout, path_options
+    from monosf.bench.results.provenance import environment
+    from monosf.metrics.frame_selection import parse_frame_spec
+
+    threads = pin_threads(args.threads) if args.threads else None
+    options = parse_set_options(args.set)
+    inputs = [("--data", args.data), ("--checkpoint", args.checkpoint), *path_options(options)]
+    legacy = legacy_layout("prediction_info.json", None, LEGACY_NAMES)
+    claim = claim_output_dir(args.out, "monosf predict", inputs, legacy=legacy)
+    for flag in ("backend", "precision"):
+        if getattr(args, flag) is not None:
+            options[flag] = getattr(args, flag)
+    if args.threads and "threads" in registry.get_spec(args.adapter).options:
+        options.setdefault("threads", args.threads)  # adapters with own thread pools (onnxruntime) get it too
+    adapter = registry.create(args.adapter, checkpoint=args.checkpoint, **options)
+    frames = parse_frame_spec(args.frames, list_frames(args.data))
+    with atomic_output_dir(claim) as staging:
+        for frame_id in progress(frames, label=f"predict {args.adapter}"):
+            pair = load_pair(args.data, frame_id, right=adapter.needs_right_images)
+            write_prediction(staging, frame_id, adapter.predict(pair), args.format, shown_as=args.out)
+        info = {
+            "adapter": adapter.describe(),
+            "format": args.format,
+            "data": str(args.data),
+            "frames": frames,
+            "threads": threads,
+            "environment": environment(("numpy", "torch", "onnxruntime", "opencv-python-headless")),
+        }
+        (staging / "prediction_info.json").write_text(json.dumps(info, indent=2) + "\n")
+    print(f"wrote {len(frames)} frame(s) to {args.out}")
+    return 0

@@ -1,0 +1,94 @@
+"""``monosf run``: evaluate the runnable rows of a paper table (or any experiment file)."""
+
+from __future__ import annotations
+
+from monosf.bench.cli.options import positive_count
+
+NAME = "run"
+HELP = "run every row of an experiment that has data and weights here; cache, resume, shard"
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument(
+        "experiment", metavar="TABLE_OR_FILE", help="e.g. table4, or a path to an experiment .toml"
+    )
+    parser.add_argument("--data-root", help="folder holding the datasets (e.g. data_scene_flow/training)")
+    parser.add_argument(
+        "--data",
+        action="append",
+        metavar="NAME=DIR",
+        help="dataset folder override, e.g. kitti-2015-train=DIR or kitti-eigen-test=KITTI_RAW_ROOT",
+    )
+    parser.add_argument(
+        "--split",
+        help="kitti-eigen-test: split file (default: eigen_test_files.txt found by the layout rules)",
+    )
+    parser.add_argument(
+        "--gt-depths",
+        help="kitti-eigen-test: gt_depths.npz with the protocol's depth axis (default: found beside the split "
+        "or raw root, else generated from velodyne into the cache)",
+    )
+    parser.add_argument("--checkpoint-dir", help="folder with the official checkpoints (archive layout)")
+    parser.add_argument("--results", default="results", help="results folder (default: results/)")
+    parser.add_argument("--cache", help="cache folder (default: RESULTS/.cache)")
+    parser.add_argument("--threads", type=positive_count, default=2, help="compute threads (default 2)")
+    parser.add_argument(
+        "--frames",
+        help="restrict to these frame numbers, e.g. 0-19 (kitti-eigen-test: line positions in the split, from 0)",
+    )
+    parser.add_argument("--shard", metavar="I/N", help="evaluate block I of N of the frames")
+    parser.add_argument(
+        "--error-maps", action="store_true", help="scene-flow results also get error and colour images"
+    )
+    parser.add_argument(
+        "--merge-shards", action="store_true", help="merge finished shard results instead of running"
+    )
+
+
+def run(args) -> int:
+    from pathlib import Path
+
+    from monosf.bench.experiments import load_experiment
+    from monosf.bench.perf.threads import pin_threads
+    from monosf.bench.runner.experiment_runner import Runner, RunnerConfig, merge_shards
+    from monosf.metrics.errors import InputError
+    from monosf.metrics.frame_selection import parse_shard
+
+    experiment = load_experiment(args.experiment)
+    results = Path(args.results)
+    if args.merge_shards:
+        for path in merge_shards(results, experiment):
+            print(f"merged {path}")
+        return 0
+    datasets = {}
+    for item in args.data or []:
+        name, sep, folder = item.partition("=")
+        if not sep:
+            raise InputError(f"--data {item!r}: expected NAME=DIR")
+        datasets[name] = Path(folder).resolve()
+    pin_threads(args.threads)
+    config = RunnerConfig(
+        data_root=Path(args.data_root).resolve() if args.data_root else None,
+        checkpoint_dir=Path(args.checkpoint_dir).resolve() if args.checkpoint_dir else None,
+        results_dir=results,
+        cache_dir=Path(args.cache) if args.cache else results / ".cache",
+        threads=args.threads,
+        shard=parse_shard(args.shard),
+        frames=args.frames,
+        datasets=datasets,
+        eigen_split=Path(args.split).resolve() if args.split else None,
+        eigen_gt=Path(args.gt_depths).resolve() if args.gt_depths else None,
+        error_maps=args.error_maps,
+    )
+    statuses = Runner(config).run_experiment(experiment)
+    width = max(len(f"{s.row}/{s.run}") for s in statuses)
+    for s in statuses:
+        detail = s.reason or s.result
+        runtime = f"  {s.seconds_per_frame:.3f} s/frame" if s.seconds_per_frame else ""
+        print(f"{f'{s.row}/{s.run}'.ljust(width)}  {s.state:7s}  {detail}{runtime}")
+    ran = sum(s.state in ("done", "cached") for s in statuses)
+    print(
+        f"{experiment.id}: {ran} run(s) measured, {len(statuses) - ran} not runnable here; `monosf tables "
+        f"--results {results} --table {experiment.id}` renders them"
+    )
+    return 0

@@ -1,0 +1,162 @@
+"""Accuracy drift of Self-Mono-SF's ``precision=bf16`` against fp32, written as one JSON file.
+
+    python -m monosf.bench.perf.benchmarks.bf16_drift [--checkpoint CKPT] [--out results/bf16_drift.json] [--threads 2]
+
+For the golden pair (KITTI 000139) and the real KITTI 2015 training frames in ``../shared`` it runs the
+adapter in fp32 and in bf16 (both the fast torch forward) and reports, per frame, the max and mean
+absolute difference of ``disp_0`` and ``disp_1`` (px) and the max and mean end-point difference of
+``flow`` (px) at the original resolution. For the training frames it also writes both predictions as KITTI
+PNGs, scores both with ``monosf score`` (devkit protocol, occ GT), and counts the GT-valid pixels whose
+outlier status (> 3 px and > 5 %, :mod:`monosf.metrics.kitti.outliers`) differs between fp32 and bf16, for D1
+(``disp_occ_0``), D2 (``disp_occ_1``) and Fl (``flow_occ``), on the PNG-quantised values that are scored.
+
+The default checkpoint is the random seed-0 one: its predictions are poor, but the drift is real.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[3]
+SHARED = REPO.parent / "shared"
+DEFAULT_CHECKPOINT = SHARED / "reference" / "selfmonosf" / "selfmonosf_random_seed0.ckpt"
+GOLDEN_DATA = SHARED / "kitti" / "selfmonosf_demo_000139"
+TRAINING = SHARED / "kitti" / "scene_flow_2015" / "training"
+
+
+def array_drift(fp32, bf16) -> dict:
+    """max / mean |bf16 - fp32| of disp_0 and disp_1 (px), max / mean end-point difference of flow (px)."""
+    out = {}
+    for name in ("disp_0", "disp_1"):
+        diff = np.abs(getattr(bf16, name).astype(np.float64) - getattr(fp32, name))
+        out[f"{name}_max_abs_px"] = float(diff.max())
+        out[f"{name}_mean_abs_px"] = float(diff.mean())
+        out[f"{name}_max_rel"] = float((diff / np.maximum(np.abs(getattr(fp32, name)), 1e-6)).max())
+    epe = np.linalg.norm(bf16.flow.astype(np.float64) - fp32.flow, axis=2)
+    out["flow_max_epe_px"] = float(epe.max())
+    out["flow_mean_epe_px"] = float(epe.mean())
+    return out
+
+
+def outlier_changes(gt_dir: Path, fp32_dir: Path, bf16_dir: Path, frame_id: str) -> dict:
+    """Share of GT-valid pixels whose D1 / D2 / Fl outlier status differs between the two PNG predictions."""
+    from monosf.metrics.io import kitti_png
+    from monosf.metrics.kitti.outliers import disparity_outliers, flow_outliers
+
+    result = {}
+    for metric, gt_sub, pred_sub in (("D1", "disp_occ_0", "disp_0"), ("D2", "disp_occ_1", "disp_1")):
+        gt, valid = kitti_png.read_disparity(gt_dir / gt_sub / f"{frame_id}_10.png")
+        a, _ = kitti_png.read_disparity(fp32_dir / pred_sub / f"{frame_id}_10.png")
+        b, _ = kitti_png.read_disparity(bf16_dir / pred_sub / f"{frame_id}_10.png")
+        changed = disparity_outliers(gt, a)[valid] != disparity_outliers(gt, b)[valid]
+        result[metric] = {"valid_pixels": int(valid.sum()), "changed": int(changed.sum())}
+    gt, valid = kitti_png.read_flow(gt_dir / "flow_occ" / f"{frame_id}_10.png")
+    a, _ = kitti_png.read_flow(fp32_dir / "flow" / f"{frame_id}_10.png")
+    b, _ = kitti_png.read_flow(bf16_dir / "flow" / f"{frame_id}_10.png")
+    changed = flow_outliers(gt, a)[valid] != flow_outliers(gt, b)[valid]
+    result["Fl"] = {"valid_pixels": int(valid.sum()), "changed": int(changed.sum())}
+    for entry in result.values():
+        entry["changed_share"] = entry["changed"] / entry["valid_pixels"] if entry["valid_pixels"] else None
+    return result
+
+
+def score(gt_dir: Path, pred_dir: Path, out_dir: Path) -> dict:
+    """Score ``pred_dir`` into ``out_dir`` as ``monosf score`` does (devkit protocol); its flat metrics dict."""
+    from monosf.bench.results.scene_flow_folder import score_to_folder
+
+    return score_to_folder(gt_dir, pred_dir, out_dir)["metrics"]
+
+
+def run(checkpoint: Path, out: Path, threads: int) -> dict:
+    from monosf.adapters.io.kitti_frames import list_frames, load_pair
+    from monosf.adapters.io.prediction_files import write_prediction
+    from monosf.adapters.selfmonosf.adapter import SelfMonoSFAdapter
+    from monosf.adapters.selfmonosf.fast_forward import bf16_supported
+    from monosf.bench.perf.timing import environment_fingerprint, pin_compute_threads
+    from monosf.bench.results.provenance import sha256_file
+
+    threads_info = pin_compute_threads(threads)
+    report = {
+        "schema": "monosf-bench/bf16-drift/1",
+        "checkpoint": {"path": str(checkpoint), "sha256": sha256_file(checkpoint)},
+        "bf16_supported": bf16_supported(),
+        "threads": threads_info,
+        "provenance": environment_fingerprint(),
+    }
+    if not report["bf16_supported"]:
+        report["note"] = "this CPU has no native bf16: precision=bf16 falls back to fp32, no drift to measure"
+        return report
+    adapters = {p: SelfMonoSFAdapter(checkpoint, precision=p, threads=threads) for p in ("fp32", "bf16")}
+    report["options"] = {p: a.describe()["options"] for p, a in adapters.items()}
+    report["bf16_policy"] = adapters["bf16"].describe()["bf16_policy"]
+    frames = {"000139 (golden pair)": load_pair(GOLDEN_DATA, "000139")}
+    training_ids = list_frames(TRAINING)
+    frames.update({frame_id: load_pair(TRAINING, frame_id) for frame_id in training_ids})
+    with tempfile.TemporaryDirectory(prefix="bf16-drift-") as tmp:
+        tmp = Path(tmp)
+        per_frame = {}
+        for label, pair in frames.items():
+            predictions = {p: adapter.predict(pair) for p, adapter in adapters.items()}
+            per_frame[label] = array_drift(predictions["fp32"], predictions["bf16"])
+            if label in training_ids:
+                for p, prediction in predictions.items():
+                    write_prediction(tmp / p, label, prediction, "kitti-png")
+                per_frame[label]["outlier_status_changes"] = outlier_changes(
+                    TRAINING, tmp / "fp32", tmp / "bf16", label
+                )
+        report["frames"] = per_frame
+        scores = {p: score(TRAINING, tmp / p, tmp / f"score-{p}") for p in ("fp32", "bf16")}
+    keys = ("D1-all", "D2-all", "Fl-all", "SF-all")
+    report["scores"] = {p: {k: s.get(k) for k in keys} for p, s in scores.items()}
+    totals = {}
+    for metric in ("D1", "D2", "Fl"):
+        valid = sum(
+            f["outlier_status_changes"][metric]["valid_pixels"]
+            for f in per_frame.values()
+            if "outlier_status_changes" in f
+        )
+        changed = sum(
+            f["outlier_status_changes"][metric]["changed"]
+            for f in per_frame.values()
+            if "outlier_status_changes" in f
+        )
+        totals[metric] = {
+            "valid_pixels": valid,
+            "changed": changed,
+            "changed_share": changed / valid if valid else None,
+        }
+    report["outlier_status_changes_total"] = totals
+    report["max_over_frames"] = {
+        key: max(f[key] for f in per_frame.values())
+        for key in next(iter(per_frame.values()))
+        if key.endswith("px")
+    }
+    return report
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--checkpoint", type=Path, default=DEFAULT_CHECKPOINT)
+    parser.add_argument("--out", type=Path, default=REPO / "results" / "bf16_drift.json")
+    parser.add_argument("--threads", type=int, default=2)
+    args = parser.parse_args(argv)
+    report = run(args.checkpoint, args.out, args.threads)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(report, indent=2) + "\n")
+    print(
+        json.dumps(
+            {k: report.get(k) for k in ("max_over_frames", "outlier_status_changes_total", "scores")},
+            indent=2,
+        )
+    )
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

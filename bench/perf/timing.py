@@ -1,0 +1,249 @@
+"""Timing harness for CPU inference: pinned threads, warm-up, repeated runs, robust statistics,
+peak memory and a fingerprint of the machine and libraries that produced the figures.
+
+Statistics: the median of the timed runs, and the inter-quartile range IQR = Q3 - Q1 with the
+quartiles by linear interpolation between order statistics (numpy's default ``percentile``).
+
+Peak memory is the resident-set high-water mark (``VmHWM`` of ``/proc/self/status``). On Linux it can be
+reset by writing ``5`` to ``/proc/self/clear_refs``, so :func:`measure_peak_rss` reports the peak *during*
+the measured code (including everything already resident when it started, e.g. the weights). Where the reset is
+not allowed, or off Linux, it falls back to ``getrusage(RUSAGE_SELF).ru_maxrss``, the peak over the whole
+process lifetime, and says so in ``method``.
+"""
+
+from __future__ import annotations
+
+import os
+import resource
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+from monosf.bench.perf.host_load import HostLoad, should_retake
+from monosf.bench.perf.threads import pin_threads
+from monosf.bench.results.provenance import cpu_flags, environment
+
+CPU_FLAGS_OF_INTEREST = (
+    "avx2",
+    "fma",
+    "avx512f",
+    "avx512_vnni",
+    "avx512_bf16",
+    "avx512_fp16",
+    "amx_tile",
+    "amx_bf16",
+    "amx_int8",
+)
+
+
+@dataclass(frozen=True)
+class TimingStats:
+    """Seconds of ``runs`` timed calls of one function (after ``warmup`` untimed calls)."""
+
+    median_s: float
+    q1_s: float
+    q3_s: float
+    iqr_s: float
+    min_s: float
+    max_s: float
+    mean_s: float
+    runs: int
+    warmup: int
+    samples_s: tuple[float, ...]
+    rejected: int = 0  # samples discarded because other processes used the cores (see time_function)
+    foreign_share_max: float | None = None  # the largest foreign share among the kept samples
+
+    def as_dict(self) -> dict:
+        data = asdict(self)
+        data["samples_s"] = list(self.samples_s)
+        return data
+
+
+def summarize(samples_s: list[float] | tuple[float, ...], warmup: int = 0) -> TimingStats:
+    """Median, quartiles (linear interpolation), IQR = Q3 - Q1, min, max and mean of ``samples_s``."""
+    if len(samples_s) == 0:
+        raise ValueError("summarize needs at least one sample")
+    values = np.asarray(samples_s, dtype=np.float64)
+    if not np.all(np.isfinite(values)) or np.any(values < 0):
+        raise ValueError("timing samples must be finite and non-negative")
+    q1, median, q3 = np.percentile(values, [25.0, 50.0, 75.0])
+    return TimingStats(
+        median_s=float(median),
+        q1_s=float(q1),
+        q3_s=float(q3),
+        iqr_s=float(q3 - q1),
+        min_s=float(values.min()),
+        max_s=float(values.max()),
+        mean_s=float(values.mean()),
+        runs=len(values),
+        warmup=warmup,
+        samples_s=tuple(float(v) for v in values),
+    )
+
+
+CLOCKS: dict[str, Callable[[], float]] = {"wall": time.perf_counter, "cpu": time.process_time}
+
+
+def time_function(
+    fn: Callable[[], object],
+    runs: int = 10,
+    warmup: int = 2,
+    clock: str = "wall",
+    max_foreign: float | None = None,
+    patience_s: float = 300.0,
+) -> TimingStats:
+    """Call ``fn`` ``warmup`` times untimed, then ``runs`` times, each timed with ``clock``.
+
+    ``wall`` is ``perf_counter`` (the default and what runtime means); ``cpu`` is the process's CPU time
+    (``process_time``, all threads summed), a contention-robust proxy on a shared host when one thread
+    is used: other processes then lengthen wall time but not the CPU time this work needs.
+
+    ``max_foreign`` (e.g. 0.05): a sample during which other processes used more than this share of our
+    cores (:class:`monosf.bench.perf.host_load.HostLoad`) is discarded and retaken, until ``patience_s`` seconds have
+    passed; after that samples are kept whatever the load (``foreign_share_max`` then shows it).
+    """
+    if clock not in CLOCKS:
+        raise ValueError(f"clock must be one of {', '.join(CLOCKS)}, got {clock!r}")
+    timer = CLOCKS[clock]
+    if runs < 1:
+        raise ValueError(f"runs must be >= 1, got {runs}")
+    if warmup < 0:
+        raise ValueError(f"warmup must be >= 0, got {warmup}")
+    for _ in range(warmup):
+        fn()
+    samples, shares, rejected = [], [], 0
+    deadline = time.monotonic() + patience_s
+    while len(samples) < runs:
+        with HostLoad() as load:
+            start = timer()
+            fn()
+            elapsed = timer() - start
+        share = load.foreign_share
+        if should_retake(share, max_foreign, deadline):
+            rejected += 1
+            time.sleep(0.2)
+            continue
+        samples.append(elapsed)
+        shares.append(share)
+    stats = summarize(samples, warmup=warmup)
+    known = [share for share in shares if share is not None]
+    return replace(stats, rejected=rejected, foreign_share_max=max(known) if known else None)
+
+
+def pin_compute_threads(threads: int) -> dict:
+    """Pin OpenMP/MKL (environment), torch's intra-op pool, its inter-op pool (to 1) and the CPU affinity.
+
+    ``torch.set_num_interop_threads`` may only be called before torch starts parallel work; if it is too
+    late the inter-op setting is reported as ``None``. onnxruntime sessions take the count through
+    :func:`onnx_session_options`.
+    """
+    info = pin_threads(threads)
+    import torch
+
+    torch.set_num_threads(threads)
+    try:
+        torch.set_num_interop_threads(1)
+    except RuntimeError:
+        pass
+    info["torch_num_threads"] = torch.get_num_threads()
+    info["torch_interop_threads"] = torch.get_num_interop_threads()
+    return info
+
+
+def onnx_session_options(threads: int):
+    """onnxruntime SessionOptions with ``intra_op_num_threads = threads`` and one inter-op thread."""
+    import onnxruntime
+
+    options = onnxruntime.SessionOptions()
+    options.intra_op_num_threads = threads
+    options.inter_op_num_threads = 1
+    options.execution_mode = onnxruntime.ExecutionMode.ORT_SEQUENTIAL
+    return options
+
+
+_STATUS = Path("/proc/self/status")
+_CLEAR_REFS = Path("/proc/self/clear_refs")
+
+
+def _vm_hwm_bytes() -> int | None:
+    try:
+        for line in _STATUS.read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def _reset_vm_hwm() -> bool:
+    try:
+        _CLEAR_REFS.write_text("5")
+    except OSError:
+        return False
+    return True
+
+
+def _ru_maxrss_bytes() -> int:
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return int(peak) if sys.platform == "darwin" else int(peak) * 1024  # Linux reports KiB, macOS bytes
+
+
+def measure_peak_rss(fn: Callable[[], object]) -> dict:
+    """Run ``fn`` once and return its resident-set high-water mark in bytes and how it was measured."""
+    if _reset_vm_hwm() and _vm_hwm_bytes() is not None:
+        fn()
+        return {
+            "peak_rss_bytes": _vm_hwm_bytes(),
+            "method": "VmHWM after clear_refs reset (peak during the run)",
+        }
+    fn()
+    return {
+        "peak_rss_bytes": _ru_maxrss_bytes(),
+        "method": "getrusage ru_maxrss (peak over the process lifetime)",
+    }
+
+
+def torch_fingerprint() -> dict:
+    """torch's version, thread counts and CPU back-ends (MKL, oneDNN, its bf16 support, ISA level)."""
+    import torch
+
+    info = {
+        "version": torch.__version__,
+        "num_threads": torch.get_num_threads(),
+        "num_interop_threads": torch.get_num_interop_threads(),
+        "mkl_available": torch.backends.mkl.is_available(),
+        "mkldnn_available": torch.backends.mkldnn.is_available(),
+        "mkldnn_enabled": bool(torch.backends.mkldnn.enabled),
+        "cpu_capability": torch.backends.cpu.get_cpu_capability(),
+        "mkldnn_bf16_supported": mkldnn_bf16_supported(),
+    }
+    return info
+
+
+def mkldnn_bf16_supported() -> bool:
+    """Whether oneDNN can run bf16 convolutions natively on this CPU (AVX512-BF16 or AMX-BF16)."""
+    import torch
+
+    probe = getattr(torch.ops.mkldnn, "_is_mkldnn_bf16_supported", None)
+    if probe is not None:
+        try:
+            return bool(probe())
+        except RuntimeError:
+            pass
+    return "avx512_bf16" in cpu_flags(("avx512_bf16",)) or "amx_bf16" in cpu_flags(("amx_bf16",))
+
+
+def environment_fingerprint() -> dict:
+    """The provenance environment plus CPU ISA flags, torch's back-ends and the relevant library versions."""
+    env = environment(("numpy", "torch", "onnxruntime", "onnx", "opencv-python-headless"))
+    env["cpu_flags"] = cpu_flags(CPU_FLAGS_OF_INTEREST)
+    env["cpu_affinity"] = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
+    env["torch"] = torch_fingerprint()
+    env["threading_env"] = {
+        var: os.environ.get(var) for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+    }
+    env["load_average_1m"] = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+    return env

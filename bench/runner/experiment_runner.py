@@ -1,0 +1,562 @@
+"""The runner: evaluate every runnable row of an experiment definition and file the results.
+
+For each run of each row (:mod:`monosf.bench.experiments`) it resolves the checkpoint (under
+``--checkpoint-dir``, by the official archive name) and the dataset (under ``--data-root``), then
+
+1. predicts every frame with the adapter into a **prediction cache** entry keyed by
+   (adapter, options, checkpoint sha256, package version); a frame already there is reused only while
+   the sha256 of its input images and calibration is unchanged, so an interrupted run resumes and
+   frame subsets or shards share the entry;
+2. scores the cached predictions with the run's protocol with the functions behind ``monosf score`` /
+   ``monosf score-depth`` (:func:`monosf.bench.results.scene_flow_folder.score_to_folder`,
+   :func:`monosf.bench.results.depth_folder.score_depth_folder`), into a **result cache** entry keyed by the prediction
+   key, the protocol, the GT files' hashes and the frame list;
+3. copies the result to ``RESULTS/<experiment>/<row>/<run>/`` (what ``monosf tables`` reads) with the
+   measured runtime (median seconds per frame of ``adapter.predict``) added as the ``runtime`` metric.
+
+Changed weights change the checkpoint hash and so every key: a stale entry can never be served.
+Rows that cannot run (published numbers only, unreleased or missing weights, missing data) are listed
+with the reason in ``RESULTS/<experiment>/.run_status.json``.
+RESULTS and the cache are claimed as folders of ``monosf run`` (:func:`monosf.bench.results.output_paths.claim_store`:
+apart from every input, refused when they hold anything else); a result folder is replaced only when it
+is an earlier result, and several runs may share them: every staging name is unique to its process,
+the cache's bookkeeping is updated under a lock, and staging left by killed runs is removed.
+``kitti-eigen-test`` rows read the KITTI raw layout, a split file and a GT depth file
+(:mod:`monosf.bench.runner.eigen_data`); their ``--frames`` numbers are positions in the split file (0 = first line).
+With ``shard=(i, n)`` only block i of n of the frames is evaluated and results go to
+``RESULTS/.shards/<experiment>/<row>/<run>/<i>-of-<n>/``; :func:`merge_shards` combines them exactly.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import statistics
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from monosf.bench import __version__
+from monosf.bench.experiments import Experiment, Row, Run
+from monosf.bench.progress import ProgressBar
+from monosf.bench.results.atomic import atomic_output_dir, atomic_write_bytes, locked
+from monosf.bench.results.output_paths import (
+    LIBRARY,
+    MARKER,
+    claim_output_dir,
+    claim_store,
+    open_store,
+    read_marker,
+)
+from monosf.bench.results.provenance import digest_of_hashes, sha256_file
+from monosf.bench.runner import eigen_data
+from monosf.bench.runner.eigen_data import EigenTestData
+from monosf.metrics.depth.protocols import get_protocol
+from monosf.metrics.errors import InputError
+from monosf.metrics.frame_selection import shard_frames
+from monosf.metrics.io.staging import make_staging_dir, remove_stale
+
+PRODUCER = "monosf run"
+SCENE_FLOW_PROTOCOLS = ("devkit", "selfmonosf")
+DEPTH_PROTOCOLS = ("kitti-2015", "eigen-selfmonosf", "eigen")
+CACHE_FORMAT = "1"
+
+# Where a dataset may sit under --data-root (first match wins), for the datasets the runner can score.
+DATASET_LAYOUTS = {
+    "kitti-2015-train": ("data_scene_flow/training", "kitti-2015-train", "training", "."),
+}
+
+
+@dataclass
+class RunStatus:
+    experiment: str
+    row: str
+    run: str
+    adapter: str
+    state: str  # "done", "cached", "skipped"
+    reason: str = ""
+    result: str = ""
+    seconds_per_frame: float | None = None
+
+
+@dataclass
+class RunnerConfig:
+    data_root: Path | None
+    checkpoint_dir: Path | None
+    results_dir: Path
+    cache_dir: Path
+    threads: int = 2
+    shard: tuple[int, int] | None = None
+    frames: str | None = None
+    datasets: dict[str, Path] = field(default_factory=dict)  # explicit dataset -> folder overrides
+    eigen_split: Path | None = (
+        None  # kitti-eigen-test: the split file (else found, see monosf.bench.runner.eigen_data)
+    )
+    eigen_gt: Path | None = None  # kitti-eigen-test: the gt_depths.npz (else found or generated)
+    error_maps: bool = False  # scene-flow results also get the scorer's error images (error_maps/)
+
+
+def _is_kitti_training(path: Path) -> bool:
+    return (path / "image_2").is_dir() and (path / "disp_occ_0").is_dir()
+
+
+def resolve_dataset(name: str, config: RunnerConfig) -> tuple[Path | EigenTestData | None, str]:
+    """(folder or Eigen test set, "") or (None, why not)."""
+    if name == eigen_data.NAME:
+        return eigen_data.resolve_eigen(config.datasets.get(name), config.data_root, config.eigen_split)
+    if name in config.datasets:
+        path = config.datasets[name]
+        return (path, "") if _is_kitti_training(path) else (None, f"{path}: not a KITTI training folder")
+    if name not in DATASET_LAYOUTS:
+        return (
+            None,
+            f"dataset {name!r} is not runnable here (the runner scores kitti-2015-train, kitti-eigen-test)",
+        )
+    if config.data_root is None:
+        return None, "no --data-root given"
+    for layout in DATASET_LAYOUTS[name]:
+        path = (config.data_root / layout).resolve()
+        if _is_kitti_training(path):
+            return path, ""
+    return None, f"{name} not found under {config.data_root}"
+
+
+def resolve_checkpoint(run: Run, config: RunnerConfig) -> tuple[Path | None, str]:
+    """(checkpoint file or None, why the run cannot go ahead or "")."""
+    from monosf.adapters import registry
+
+    if run.unreleased:
+        return None, f"weights never published: {run.unreleased}"
+    if run.checkpoint is None:
+        needed = registry.get_spec(run.adapter).needs_checkpoint
+        return None, "no checkpoint named" if needed else ""
+    if config.checkpoint_dir is None:
+        return None, f"no --checkpoint-dir given (needs {run.checkpoint})"
+    path = config.checkpoint_dir / run.checkpoint
+    if not path.is_file():
+        return None, f"checkpoint {run.checkpoint} not found in {config.checkpoint_dir}"
+    return path, ""
+
+
+def _digest(payload: dict) -> str:
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+
+
+def _frame_input_digest(data: Path, frame_id: str) -> str:
+    """sha256 standing for everything an adapter reads for one frame (images of both cameras, calibration)."""
+    files = {}
+    for rel in (
+        f"image_2/{frame_id}_10.png",
+        f"image_2/{frame_id}_11.png",
+        f"image_3/{frame_id}_10.png",
+        f"image_3/{frame_id}_11.png",
+        f"calib_cam_to_cam/{frame_id}.txt",
+    ):
+        if (data / rel).is_file():
+            files[rel] = sha256_file(data / rel)
+    return digest_of_hashes(files)
+
+
+def _gt_hashes(data: Path, frame_ids: list[str]) -> dict[str, str]:
+    from monosf.metrics.io.kitti_layout import open_ground_truth
+
+    gt = open_ground_truth(data)
+    return {str(p.relative_to(data)): sha256_file(p) for p in gt.files(frame_ids)}
+
+
+def _legacy_results(folder: Path) -> bool:
+    """A results folder from before output markers: only runner entries (cache, shards, experiment folders
+    with their ``.run_status.json``) and other monosf outputs (e.g. ``results/demo``)."""
+
+    def ours(entry: Path) -> bool:
+        if entry.name in (".cache", ".shards", MARKER):
+            return True
+        from monosf.bench.data.demo import LEGACY_MARKER
+
+        if not entry.is_dir() or entry.is_symlink():
+            return False
+        return any((entry / name).is_file() for name in (".run_status.json", LEGACY_MARKER)) or bool(
+            read_marker(entry)
+        )
+
+    return all(ours(entry) for entry in folder.iterdir())
+
+
+def _legacy_cache(folder: Path) -> bool:
+    """A cache folder from before output markers: only the runner's three kinds of entries."""
+    return {p.name for p in folder.iterdir()} <= {"predictions", "results", "gt_depths", MARKER}
+
+
+def _legacy_result(folder: Path) -> bool:
+    """A result folder from before output markers: a score or score-depth result's files."""
+    from monosf.bench.results import depth_merge, scene_flow_folder
+
+    return scene_flow_folder.LEGACY_LAYOUT(folder) or depth_merge.LEGACY_LAYOUT(folder)
+
+
+def _read_json(path: Path) -> dict:
+    """A bookkeeping document of a cache entry; {} when missing or damaged (its frames are predicted again)."""
+    try:
+        document = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+    return document if isinstance(document, dict) else {}
+
+
+def _store_frame(entry: Path, frame_id: str, prediction) -> None:
+    """Put one frame's PNGs and npz into the prediction cache entry, each file by one rename from a staging
+    folder unique to this process (runs sharing the cache never write into each other's files); the npz
+    comes last: its presence marks the frame as complete."""
+    from monosf.adapters.io.prediction_files import write_prediction
+
+    staging = make_staging_dir(entry, f"{frame_id}_10")
+    try:
+        files = write_prediction(staging, frame_id, prediction, "kitti-png", shown_as=entry)
+        files += write_prediction(staging, frame_id, prediction, "npz", shown_as=entry)
+        for path in files:
+            final = entry / path.relative_to(staging)
+            final.parent.mkdir(exist_ok=True)
+            os.replace(path, final)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+
+
+def _record_frame(entry: Path, frame_id: str, seconds: float, digest: str) -> None:
+    """Add a frame's time and input digest to the entry's ``timing.json`` / ``inputs.json``: re-read and
+    replaced in one rename under the entry's lock, so concurrent runs neither corrupt nor lose entries."""
+    with locked(entry):
+        for name, value in (("timing.json", seconds), ("inputs.json", digest)):
+            document = _read_json(entry / name)
+            document[frame_id] = value
+            atomic_write_bytes(entry / name, (json.dumps(document, indent=1) + "\n").encode())
+
+
+def _cache_entry(_folder: Path) -> bool:
+    return True  # any entry under a cache key of the claimed cache is the runner's
+
+
+class Runner:
+    def __init__(self, config: RunnerConfig) -> None:
+        self.config = config
+        self.statuses: list[RunStatus] = []
+        self._checkpoint_sha: dict[Path, str] = {}  # verified before the runs (_verify_checkpoints)
+        self._claimed = False
+
+    def inputs(self) -> list[tuple[str, Path | None]]:
+        """What the runner reads (labelled as the options that name them): no output may overlap these."""
+        config = self.config
+        return [
+            ("--data-root", config.data_root),
+            *((f"--data {name}", path) for name, path in config.datasets.items()),
+            ("--checkpoint-dir", config.checkpoint_dir),
+            ("--split", config.eigen_split),
+            ("--gt-depths", config.eigen_gt),
+        ]
+
+    def claim_folders(self) -> None:
+        """Claim RESULTS and the cache (module docstring); refused with one line before anything is run."""
+        if not self._claimed:
+            inputs = self.inputs()
+            claims = [
+                claim_store(
+                    self.config.results_dir, PRODUCER, inputs, option="--results", legacy=_legacy_results
+                ),
+                claim_store(self.config.cache_dir, PRODUCER, inputs, option="--cache", legacy=_legacy_cache),
+            ]
+            for claim in claims:  # both checked before either is created
+                open_store(claim)
+            self._remove_stale_staging()
+            self._claimed = True
+
+    def _remove_stale_staging(self) -> None:
+        """Remove what killed runs left staged in the cache (frames, result entries, generated GT)."""
+        cache = self.config.cache_dir
+        for kind in ("predictions", "results", "gt_depths"):
+            remove_stale(cache / kind)
+            if kind != "results" and (cache / kind).is_dir():
+                for entry in (cache / kind).iterdir():
+                    if entry.is_dir() and not entry.name.startswith("."):
+                        remove_stale(entry)
+
+    # -- planning ---------------------------------------------------------------------------------
+    def plan(self, experiment: Experiment) -> list[tuple[Row, Run, Path | None, Path | None, str]]:
+        """Every run of the experiment with its checkpoint, data and the reason it cannot run (or "")."""
+        planned = []
+        for row in experiment.rows:
+            for run in row.runs.values():
+                checkpoint, why_not = resolve_checkpoint(run, self.config)
+                data, data_why = resolve_dataset(run.data, self.config)
+                if not why_not and data_why:
+                    why_not = data_why
+                if not why_not and run.protocol not in SCENE_FLOW_PROTOCOLS + DEPTH_PROTOCOLS:
+                    why_not = f"protocol {run.protocol!r} has no scorer"
+                if not why_not and isinstance(data, EigenTestData):
+                    if run.protocol not in DEPTH_PROTOCOLS or run.protocol == "kitti-2015":
+                        why_not = f"protocol {run.protocol!r} does not score {eigen_data.NAME}"
+                    else:
+                        axis = get_protocol(run.protocol).gt_depth_axis
+                        cache = self.config.cache_dir
+                        data, why_not = eigen_data.resolve_gt(data, axis, self.config.eigen_gt, cache)
+                planned.append((row, run, checkpoint, data, why_not))
+        return planned
+
+    # -- execution --------------------------------------------------------------------------------
+    def run_experiment(self, experiment: Experiment) -> list[RunStatus]:
+        statuses = []
+        for row in experiment.rows:
+            if not row.runs:
+                statuses.append(
+                    RunStatus(
+                        experiment.id, row.id, "-", row.adapter or "", "skipped", "published numbers only"
+                    )
+                )
+        planned = self.plan(experiment)
+        self._verify_checkpoints(planned)  # reads only: a damaged checkpoint leaves no RESULTS behind
+        self.claim_folders()
+        for row, run, checkpoint, data, why_not in planned:
+            if why_not:
+                statuses.append(RunStatus(experiment.id, row.id, run.name, run.adapter, "skipped", why_not))
+                continue
+            statuses.append(self._execute(experiment, row, run, checkpoint, data))
+        if self.config.shard is None:
+            status_dir = self.config.results_dir / experiment.id
+            text = json.dumps([s.__dict__ for s in statuses], indent=1) + "\n"
+            atomic_write_bytes(status_dir / ".run_status.json", text.encode())
+        self.statuses += statuses
+        return statuses
+
+    def _verify_checkpoints(self, planned) -> None:
+        """Check every checkpoint the runs will load (zip CRCs, official sha256) before any run starts,
+        so a damaged file stops the command with its name before anything is predicted or written."""
+        from monosf.adapters.io.checkpoint_files import verify_checkpoint
+
+        for _row, _run, checkpoint, _data, why_not in planned:
+            if checkpoint is not None and not why_not and checkpoint not in self._checkpoint_sha:
+                self._checkpoint_sha[checkpoint] = verify_checkpoint(checkpoint)
+
+    def _frames(self, data: Path | EigenTestData) -> list[str]:
+        from monosf.adapters.io.kitti_frames import list_frames
+        from monosf.metrics.frame_selection import parse_frame_spec
+
+        if isinstance(data, EigenTestData):
+            ids = data.frame_ids()
+            positions = parse_frame_spec(self.config.frames, [str(i) for i in range(len(ids))])
+            frames = [ids[int(i)] for i in positions]
+        else:
+            frames = parse_frame_spec(self.config.frames, list_frames(data))
+        return shard_frames(frames, self.config.shard)
+
+    def _result_dir(self, experiment: Experiment, row: Row, run: Run) -> Path:
+        if self.config.shard is None:
+            return self.config.results_dir / experiment.id / row.id / run.name
+        i, n = self.config.shard
+        return self.config.results_dir / ".shards" / experiment.id / row.id / run.name / f"{i}-of-{n}"
+
+    def _execute(
+        self, experiment: Experiment, row: Row, run: Run, checkpoint: Path | None, data: Path | EigenTestData
+    ) -> RunStatus:
+        frames = self._frames(data)
+        checkpoint_sha = None
+        if checkpoint is not None:
+            checkpoint_sha = self._checkpoint_sha.get(checkpoint) or sha256_file(checkpoint)
+        # One prediction entry per (adapter, options, weights, version); each frame in it is reused only
+        # while the hash of its input files is unchanged, so frame subsets and shards share the entry.
+        prediction_key = _digest(
+            {
+                "cache_format": CACHE_FORMAT,
+                "package": __version__,
+                "adapter": run.adapter,
+                "options": run.options,
+                "checkpoint_sha256": checkpoint_sha,
+            }
+        )
+        if isinstance(data, EigenTestData):
+            inputs = {frame_id: eigen_data.input_digest(data, frame_id) for frame_id in frames}
+            gt_hashes = eigen_data.gt_hashes(data)
+        else:
+            inputs = {frame_id: _frame_input_digest(data, frame_id) for frame_id in frames}
+            gt_hashes = _gt_hashes(data, frames)
+        result_key = _digest(
+            {
+                "prediction": prediction_key,
+                "inputs": inputs,
+                "protocol": run.protocol,
+                "gt": digest_of_hashes(gt_hashes),
+                "frames": frames,
+                # only when set, so that the keys of results without error images stay as they were
+                **({"error_maps": True} if self.config.error_maps else {}),
+            }
+        )
+        label = f"{experiment.id}/{row.id}/{run.name}"
+        destination = claim_output_dir(
+            self._result_dir(experiment, row, run), PRODUCER, option="",
+            replaces=("monosf merge", LIBRARY), legacy=_legacy_result,
+        )  # fmt: skip
+        cached_result = self.config.cache_dir / "results" / result_key
+        state = "cached"
+        if not (cached_result / "score" / "metrics.json").is_file():
+            state = "done"
+            predictions = self._predict(run, checkpoint, checkpoint_sha, data, inputs, prediction_key, label)
+            entry = claim_output_dir(cached_result, PRODUCER, option="", legacy=_cache_entry, announce=False)
+            with atomic_output_dir(entry) as staging:
+                self._score(run, data, predictions, frames, staging / "score")
+                timing = json.loads((predictions / "timing.json").read_text())
+                per_frame = [timing[f] for f in frames if f in timing]
+                runtime = statistics.median(per_frame[1:] or per_frame) if per_frame else None
+                document = json.loads((staging / "score" / "metrics.json").read_text())
+                document["metrics"]["runtime"] = runtime
+                document["provenance"].update(
+                    {
+                        "adapter": run.adapter,
+                        "options": run.options,
+                        "checkpoint": run.checkpoint,
+                        "checkpoint_sha256": checkpoint_sha,
+                        "prediction_cache_key": prediction_key,
+                        "result_cache_key": result_key,
+                        "threads": self.config.threads,
+                        "adapter_description": json.loads((predictions / "adapter.json").read_text()),
+                    }
+                )
+                # score-depth saw temporary subset files; name the real ones
+                if isinstance(data, EigenTestData):
+                    document["provenance"]["dataset"] = {
+                        "name": eigen_data.NAME,
+                        "raw_root": str(data.raw_root),
+                        "split": str(data.split_file),
+                        "gt_depths": str(data.gt),
+                        "gt_generated_from_velodyne": data.generate_gt,
+                    }
+                (staging / "score" / "metrics.json").write_text(json.dumps(document, indent=1) + "\n")
+        with atomic_output_dir(destination) as staging:
+            shutil.copytree(cached_result / "score", staging, dirs_exist_ok=True)
+        runtime = json.loads((destination.path / "metrics.json").read_text())["metrics"].get("runtime")
+        return RunStatus(
+            experiment.id, row.id, run.name, run.adapter, state, "", str(destination.path), runtime
+        )
+
+    def _predict(
+        self,
+        run: Run,
+        checkpoint: Path | None,
+        checkpoint_sha: str | None,
+        data: Path | EigenTestData,
+        inputs: dict[str, str],
+        key: str,
+        label: str,
+    ) -> Path:
+        """Fill the prediction cache entry ``key`` for the frames of ``inputs`` (frame id -> input digest),
+        predicting only frames that are missing or whose inputs changed; returns the entry's folder."""
+        from monosf.adapters import registry
+        from monosf.adapters.io.kitti_frames import load_pair, load_raw_pair
+
+        entry = self.config.cache_dir / "predictions" / key
+        entry.mkdir(parents=True, exist_ok=True)
+        remove_stale(entry)  # frame staging of runs that were killed
+        done_inputs = _read_json(entry / "inputs.json")
+        todo = [
+            f
+            for f, digest in inputs.items()
+            if not (entry / f"{f}_10.npz").is_file() or done_inputs.get(f) != digest
+        ]
+        if not todo:
+            return entry
+        options = dict(run.options)
+        spec = registry.get_spec(run.adapter)
+        if "threads" in spec.options:
+            options.setdefault("threads", self.config.threads)
+        adapter = registry.create(run.adapter, checkpoint=str(checkpoint) if checkpoint else None, **options)
+        description = {**adapter.describe(), "checkpoint_sha256": checkpoint_sha}
+        atomic_write_bytes(
+            entry / "adapter.json", (json.dumps(description, indent=1, default=str) + "\n").encode()
+        )
+        bar = ProgressBar(len(todo), label=f"predict {label}")
+        for frame_id in todo:
+            if isinstance(data, EigenTestData):
+                pair = load_raw_pair(data.raw_root, data.frame(frame_id), right=adapter.needs_right_images)
+            else:
+                pair = load_pair(data, frame_id, right=adapter.needs_right_images)
+            start = time.perf_counter()
+            prediction = adapter.predict(pair)
+            seconds = time.perf_counter() - start
+            _store_frame(entry, frame_id, prediction)
+            _record_frame(entry, frame_id, seconds, inputs[frame_id])
+            bar.update()
+        bar.close()
+        return entry
+
+    def _score(
+        self, run: Run, data: Path | EigenTestData, predictions: Path, frames: list[str], out: Path
+    ) -> None:
+        """Score exactly this run's frames of the cached predictions into the result folder ``out``."""
+        import sys
+        import tempfile
+
+        from monosf.bench.results.depth_folder import score_depth_folder
+        from monosf.bench.results.scene_flow_folder import score_to_folder
+
+        if isinstance(data, EigenTestData):
+            return self._score_eigen(run, data, predictions, frames, out)
+        if run.protocol in SCENE_FLOW_PROTOCOLS:
+            # This process has run models and OpenCV: its workers come from a fork server, never a fork.
+            score_to_folder(
+                data, predictions, out, frames, protocol=run.protocol, workers=max(1, self.config.threads),
+                error_maps=self.config.error_maps, note=lambda text: print(f"note: {text}", file=sys.stderr),
+            )  # fmt: skip
+            return None
+        with tempfile.TemporaryDirectory(prefix="monosf-depth-") as tmp:
+            for frame_id in frames:  # exactly this run's frames, whatever else the cache holds
+                (Path(tmp) / f"{frame_id}_10.npz").symlink_to(predictions / f"{frame_id}_10.npz")
+            score_depth_folder(str(data), tmp, str(out), run.protocol, frames=frames)
+        return None
+
+    def _score_eigen(
+        self, run: Run, data: EigenTestData, predictions: Path, frames: list[str], out: Path
+    ) -> None:
+        """Score-depth exactly this run's frames: their predictions, split lines and GT maps."""
+        import tempfile
+
+        from monosf.bench.results.depth_folder import score_depth_folder
+
+        with tempfile.TemporaryDirectory(prefix="monosf-eigen-") as tmp:
+            folder = Path(tmp) / "predictions"
+            folder.mkdir()
+            for frame_id in frames:
+                (folder / f"{frame_id}_10.npz").symlink_to(predictions / f"{frame_id}_10.npz")
+            split, gt = eigen_data.write_subset(data, frames, Path(tmp))
+            score_depth_folder(
+                str(gt), str(folder), str(out), run.protocol, split=str(split), calib=str(data.raw_root)
+            )
+
+
+def merge_shards(results_dir: Path, experiment: Experiment) -> list[str]:
+    """Merge ``RESULTS/.shards/<experiment>/<row>/<run>/*`` into ``RESULTS/<experiment>/<row>/<run>/``."""
+    from monosf.bench.results.scene_flow_folder import merge_result_folders
+
+    merged = []
+    root = results_dir / ".shards" / experiment.id
+    if not root.is_dir():
+        raise InputError(f"{root}: no shard results to merge")
+    for run_dir in sorted(p for p in root.glob("*/*") if p.is_dir()):
+        # In shard order (1, 2, ..., 10), not name order: depth results concatenate frames in this order.
+        shards = sorted(
+            (p for p in run_dir.iterdir() if p.is_dir() and not p.name.startswith(".")),  # not staging
+            key=lambda p: int(p.name.split("-of-")[0]),
+        )
+        counts = {p.name.split("-of-")[1] for p in shards}
+        if len(counts) != 1 or len(shards) != int(next(iter(counts))):
+            raise InputError(f"{run_dir}: incomplete shard set ({', '.join(p.name for p in shards)})")
+        destination = results_dir / experiment.id / run_dir.parent.name / run_dir.name
+        merge_result_folders(shards, destination)
+        shard_documents = [json.loads((p / "metrics.json").read_text()) for p in shards]
+        runtimes = [d["metrics"].get("runtime") for d in shard_documents]
+        runtimes = [r for r in runtimes if r is not None]
+        document = json.loads((destination / "metrics.json").read_text())
+        document["metrics"]["runtime"] = statistics.median(runtimes) if runtimes else None
+        for key, value in shard_documents[0]["provenance"].items():
+            if key not in document["provenance"] and key != "result_cache_key":
+                document["provenance"][key] = value
+        (destination / "metrics.json").write_text(json.dumps(document, indent=1) + "\n")
+        merged.append(str(destination))
+    return merged

@@ -1,0 +1,220 @@
+"""The tables of ``monosf demo``: measured values only (the synthetic scene has no published numbers),
+in Markdown and booktabs LaTeX.
+
+* accuracy: one row per experiment row, one column per outlier metric of the experiment; the best value
+  per column is bold (direction from :mod:`monosf.metrics.directions`) among the rows that compete, i.e. not
+  the rows of groups set apart (the untrained model, whose numbers only show that the pipeline runs);
+* runtime: the runner's median seconds per frame of ``adapter.predict`` per row, and the ratio
+  ``seconds / seconds of the reference``, the reference being the fastest row of the reference group
+  (the OpenCV baselines; the trivial floors take microseconds and would make every ratio meaningless).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from monosf.bench.experiments import DATASETS, Experiment, Row
+from monosf.metrics.directions import best, direction
+from monosf.reports.number_format import significant
+from monosf.reports.tables.paper import MISSING, decimals_of, tex_escape
+from monosf.reports.tables.results_folder import Measured, MeasuredRun
+
+RUNTIME = "runtime"
+
+
+@dataclass(frozen=True)
+class SimpleTable:
+    """Rendered cell texts, their bold flags and the footnote lines of one table."""
+
+    title: str
+    label: str
+    headers: list[str]
+    rows: list[list[str]]
+    bold: list[list[bool]]
+    notes: list[str] = field(default_factory=list)
+    numeric_from: int = 1  # columns from here on are right-aligned numbers
+
+
+def _result(measured: Measured, row: Row) -> MeasuredRun | None:
+    """The first run of ``row`` that has a result."""
+    for name in row.runs:
+        if (row.id, name) in measured:
+            return measured[(row.id, name)]
+    return None
+
+
+def _value(run: MeasuredRun | None, metric: str) -> float | None:
+    value = run.metrics.get(metric) if run is not None else None
+    return None if value is None or math.isnan(value) else value
+
+
+def _frames_note(experiment: Experiment, measured: Measured) -> str:
+    counts = {}
+    for row in experiment.rows:
+        run = _result(measured, row)
+        if run is not None:
+            counts.setdefault(len(run.frames), []).append(row.label)
+    if len(counts) <= 1:
+        return f"{next(iter(counts), 0)} frames per row."
+    return (
+        "Frames per row: "
+        + "; ".join(f"{n}: {', '.join(labels)}" for n, labels in sorted(counts.items()))
+        + "."
+    )
+
+
+def accuracy_table(
+    experiment: Experiment, measured: Measured, set_apart: tuple[str, ...] = ("untrained",)
+) -> SimpleTable:
+    """Outlier metrics of every row (every column of the experiment except ``runtime``)."""
+    columns = [c for c in experiment.columns if c.metric != RUNTIME]
+    headers = ["Method"] + [c.header + (" ↓" if direction(c.metric) == "lower" else "") for c in columns]
+    values = {
+        (row.id, c.id): _value(_result(measured, row), c.metric) for row in experiment.rows for c in columns
+    }
+    rows, bold = [], []
+    for row in experiment.rows:
+        texts, flags = [row.label], [False]
+        for column in columns:
+            value = values[(row.id, column.id)]
+            shown = decimals_of(column)
+            competing = [
+                round(values[(r.id, column.id)], shown)
+                for r in experiment.rows
+                if r.group not in set_apart and values[(r.id, column.id)] is not None
+            ]
+            top = best(column.metric, competing) if column.bold else None
+            texts.append(MISSING if value is None else f"{value:.{shown}f}")
+            flags.append(value is not None and row.group not in set_apart and round(value, shown) == top)
+        rows.append(texts)
+        bold.append(flags)
+    protocols = {
+        (run.protocol.get("name"), run.protocol.get("description"))
+        for run in measured.values()
+        if run.protocol
+    }
+    datasets = sorted({run.data for row in experiment.rows for run in row.runs.values()})
+    notes = [
+        "Measured values only (no published numbers exist for this data); outliers in % of GT pixels (occ), "
+        "bold = best per column, -- = not produced by the method.",
+        "Data: "
+        + "; ".join(f"{d}: {DATASETS[d]}" for d in datasets)
+        + ". "
+        + _frames_note(experiment, measured),
+    ]
+    notes += [f"Protocol {name}: {description}." for name, description in sorted(protocols, key=str)]
+    apart = [row.label for row in experiment.rows if row.group in set_apart]
+    if apart:
+        notes.append(
+            "Not bold, not comparable: "
+            + "; ".join(apart)
+            + " - random weights, its outliers only show that "
+            "the pipeline runs end to end (untrained: runtime only)."
+        )
+    return SimpleTable(
+        f"{experiment.id}: {experiment.title}",
+        f"tab:monosf-{experiment.id}-accuracy",
+        headers,
+        rows,
+        bold,
+        notes,
+    )
+
+
+def reference_row(experiment: Experiment, measured: Measured, group: str = "baseline") -> Row | None:
+    """The fastest row of ``group`` with a measured runtime (None when there is none)."""
+    timed = [
+        (value, row)
+        for row in experiment.rows
+        if row.group == group and (value := _value(_result(measured, row), RUNTIME)) is not None and value > 0
+    ]
+    return min(timed, key=lambda pair: pair[0])[1] if timed else None
+
+
+def runtime_table(
+    experiment: Experiment, measured: Measured, threads: int | None, reference_group: str = "baseline"
+) -> SimpleTable:
+    """Median seconds per frame of every row and its ratio to the fastest ``reference_group`` row."""
+    reference = reference_row(experiment, measured, reference_group)
+    base = _value(_result(measured, reference), RUNTIME) if reference is not None else None
+    headers = ["Method", "s/frame (median) ↓", "ratio to fastest baseline", "frames timed"]
+    rows, bold = [], []
+    for row in experiment.rows:
+        run = _result(measured, row)
+        seconds = _value(run, RUNTIME)
+        timed = max(len(run.frames) - 1, 1) if run is not None and run.frames else 0
+        ratio = MISSING if seconds is None or base is None else significant(seconds / base)
+        shown = MISSING if seconds is None else significant(seconds)
+        rows.append([row.label, shown, ratio, str(timed) if run else MISSING])
+        bold.append([False, False, reference is not None and row.id == reference.id, False])
+    pinned = f"{threads} threads pinned" if threads else "threads not recorded"
+    notes = [
+        f"Seconds per frame of the adapter's predict call (reading and writing files excluded), median over the "
+        f"timed frames, the first frame of each row being warm-up; {pinned}, all rows measured in the same run "
+        "on this machine.",
+        (
+            f"Ratios against the fastest baseline, {reference.label} (bold)."
+            if reference is not None
+            else "No baseline runtime measured: no ratios."
+        ),
+        "The trivial floors do almost no work; the untrained model costs what the trained one costs "
+        "(same network), which is why it is run at all (untrained: runtime only).",
+    ]
+    return SimpleTable(
+        f"{experiment.id}: runtime on this CPU",
+        f"tab:monosf-{experiment.id}-runtime",
+        headers,
+        rows,
+        bold,
+        notes,
+    )
+
+
+# ---------------------------------------------------------------- rendering
+
+
+def to_markdown(table: SimpleTable) -> str:
+    def cell(text: str, bold: bool) -> str:
+        text = text.replace("|", "\\|")
+        return f"**{text}**" if bold and text != MISSING else text
+
+    lines = [f"**{table.title}**", ""]
+    lines.append("| " + " | ".join(table.headers) + " |")
+    n_text = table.numeric_from
+    lines.append("|" + "|".join([":---"] * n_text + ["---:"] * (len(table.headers) - n_text)) + "|")
+    for texts, flags in zip(table.rows, table.bold, strict=True):
+        lines.append("| " + " | ".join(cell(t, b) for t, b in zip(texts, flags, strict=True)) + " |")
+    lines.append("")
+    lines += [f"<sub>{note}</sub>  " for note in table.notes]
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def to_latex(table: SimpleTable) -> str:
+    def cell(text: str, bold: bool, numeric: bool) -> str:
+        if text == MISSING:
+            return "--"
+        body = f"${text}$" if numeric else tex_escape(text)
+        return rf"\textbf{{{body}}}" if bold else body
+
+    spec = "l" * table.numeric_from + "r" * (len(table.headers) - table.numeric_from)
+    lines = [
+        r"\begin{table}[t]",
+        r"\centering",
+        r"\footnotesize",
+        rf"\caption{{{tex_escape(table.title)}}}",
+        rf"\label{{{table.label}}}",
+        rf"\begin{{tabular}}{{{spec}}}",
+        r"\toprule",
+        " & ".join(tex_escape(h) for h in table.headers) + r" \\",
+        r"\midrule",
+    ]
+    for texts, flags in zip(table.rows, table.bold, strict=True):
+        cells = [
+            cell(t, b, i >= table.numeric_from) for i, (t, b) in enumerate(zip(texts, flags, strict=True))
+        ]
+        lines.append(" & ".join(cells) + r" \\")
+    lines += [r"\bottomrule", r"\end{tabular}", r"\par\smallskip"]
+    lines.append(r"\parbox{\linewidth}{\scriptsize " + r" \\ ".join(tex_escape(n) for n in table.notes) + "}")
+    lines.append(r"\end{table}")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,286 @@
+"""Rendering of the paper's tables: bold placement, Δ sign, missing values, footnotes, the results
+folder, the `monosf tables` command, and (when a TeX engine is installed) LaTeX that compiles."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+
+import pytest
+from monosf.adapters.reported.published import parse_published
+from monosf.bench.cli import main
+from monosf.bench.experiments import load_all, load_experiment, load_experiment_file
+from monosf.bench.results.output_paths import MARKER
+from monosf.metrics.errors import InputError
+from monosf.reports.tables.paper import build_table, tex_escape, to_latex, to_markdown
+from monosf.reports.tables.results_folder import load_results
+
+EXPERIMENT = """
+id = "table4"
+title = "A small table"
+paper_label = "table:mini"
+bold = "group"
+
+[[columns]]
+metric = "D1-all"
+header = "D1-all"
+
+[[columns]]
+metric = "a1"
+header = "δ<1.25"
+header_tex = "$\\\\delta<1.25$"
+
+[[columns]]
+metric = "runtime"
+header = "Runtime (s)"
+delta = false
+bold = false
+
+[[rows]]
+id = "other"
+label = "Other§"
+group = "g1"
+adapter = "reported:other"
+data = "kitti-2015-train"
+
+[[rows]]
+id = "ours"
+label = "Ours"
+group = "g1"
+data = "kitti-2015-train"
+[rows.runs.main]
+adapter = "selfmonosf"
+checkpoint = "full_model_kitti/checkpoint_kitti_split.ckpt"
+protocol = "selfmonosf"
+
+[[rows]]
+id = "ours-ft"
+label = "Ours-ft"
+group = "g1"
+data = "kitti-2015-train"
+[rows.runs.main]
+adapter = "selfmonosf"
+checkpoint = "full_model_kitti_ft/checkpoint_kitti_ft.ckpt"
+protocol = "selfmonosf"
+
+[[rows]]
+id = "alone"
+label = "Alone"
+group = "g2"
+data = "kitti-2015-train"
+[rows.runs.main]
+adapter = "selfmonosf"
+checkpoint = "full_model_kitti/checkpoint_kitti_split.ckpt"
+protocol = "selfmonosf"
+"""
+
+# Registry lines must name a known table id, so the hand-made experiment is called "table4".
+PUBLISHED = """table,row,method,metric,value,unit,source,dataset,group,settings,flags
+table4,other,Other,D1-all,10.00,%,Key:2020:X,kitti-2015-train,g1,,
+table4,other,Other,a1,0.800,ratio,Key:2020:X,kitti-2015-train,g1,,
+table4,ours,Ours,D1-all,12.00,%,ours,kitti-2015-train,g1,,
+table4,ours,Ours,a1,0.850,ratio,ours,kitti-2015-train,g1,,
+table4,ours,Ours,runtime,0.09,s,ours,kitti-2015-train,g1,,
+table4,ours-ft,Ours-ft,D1-all,2.00,%,ours,kitti-2015-train,g1,,parenthesised;trained-on-eval-set
+table4,alone,Alone,D1-all,20.00,%,ours,kitti-2015-train,g2,,
+"""
+
+CARD = {"name": "selfmonosf", "pooling": "mean over images"}
+ENVIRONMENT = {
+    "monosf_bench": "0.1.0",
+    "git_commit": "abcdef1234567890",
+    "python": "3.11.7",
+    "cpu": "Test CPU",
+}
+
+
+@pytest.fixture
+def mini(tmp_path):
+    path = tmp_path / "table4.toml"
+    path.write_text(EXPERIMENT)
+    return load_experiment_file(path), tuple(parse_published(PUBLISHED, "mini.csv"))
+
+
+def _write_result(root, table, row, run, metrics):
+    folder = root / table / row / run
+    folder.mkdir(parents=True)
+    document = {"schema": "monosf-bench/kitti-scene-flow/1", "kind": "kitti-scene-flow", "protocol": CARD,
+                "metrics": metrics, "frames": ["000000"], "provenance": {"environment": ENVIRONMENT}}  # fmt: skip
+    (folder / "metrics.json").write_text(json.dumps(document))
+
+
+def _md_rows(markdown: str) -> dict[str, list[str]]:
+    rows = {}
+    for line in markdown.splitlines():
+        if line.startswith("| ") and not line.startswith("| Method") and not line.startswith("| :"):
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            rows[cells[0]] = cells[1:]
+    return rows
+
+
+def test_reported_only_layout_bold_and_markers(mini):
+    experiment, published = mini
+    markdown = to_markdown(build_table(experiment, {}, published))
+    rows = _md_rows(markdown)
+    assert "| Method | D1-all ↓ | δ<1.25 ↑ | Runtime (s) ↓ |" in markdown
+    # group g1: lowest comparable D1 is Other's 10.00 (Ours-ft's parenthesised 2.00 does not compete)
+    assert rows["Other§"] == ["**10.00**", "0.800", "--"]
+    assert rows["Ours"] == ["12.00", "**0.850**", "0.09"]  # a1: higher is better; runtime never bold
+    assert rows["Ours-ft"] == ["(2.00)", "--", "--"]
+    assert rows["Alone"] == ["**20.00**", "--", "--"]  # best of its own group
+    assert "No measured results" in markdown and "§ = trained on stereo sequences." in markdown
+    assert "Other [Key:2020:X]" in markdown
+
+
+def test_measured_columns_delta_sign_and_missing(mini, tmp_path):
+    experiment, published = mini
+    _write_result(tmp_path, "table4", "ours", "main", {"D1-all": 12.5, "a1": 0.84, "runtime": 1.234})
+    _write_result(tmp_path, "table4", "alone", "main", {"D1-all": 19.0, "a1": None})
+    measured = load_results(tmp_path, experiment)
+    assert sorted(measured) == [("alone", "main"), ("ours", "main")]
+    markdown = to_markdown(build_table(experiment, measured, published))
+    assert (
+        "| Method | D1-all ↓ measured | D1-all ↓ paper | D1-all Δ | δ<1.25 ↑ measured | δ<1.25 ↑ paper "
+        in markdown
+    )
+    rows = _md_rows(markdown)
+    # D1: +0.50 (worse than reported), a1 0.840 - 0.850 = -0.010; runtime has no Δ column
+    assert rows["Ours"] == ["**12.50**", "12.00", "+0.50", "**0.840**", "**0.850**", "-0.010", "1.23", "0.09"]
+    assert rows["Other§"] == ["--", "**10.00**", "--", "--", "0.800", "--", "--", "--"]
+    assert rows["Ours-ft"] == ["--", "(2.00)", "--", "--", "--", "--", "--", "--"]
+    assert rows["Alone"] == ["**19.00**", "**20.00**", "-1.00", "--", "--", "--", "--", "--"]
+    assert "protocol selfmonosf (pooling: mean over images)." in markdown
+    assert "Environment: monosf-bench 0.1.0 (git abcdef123456), Python 3.11.7, Test CPU." in markdown
+    assert "Not measured (no result): ours-ft." in markdown
+
+
+def test_equal_values_give_zero_delta_without_sign(mini, tmp_path):
+    experiment, published = mini
+    _write_result(tmp_path, "table4", "ours", "main", {"D1-all": 12.0, "a1": 0.85})
+    rows = _md_rows(to_markdown(build_table(experiment, load_results(tmp_path, experiment), published)))
+    assert rows["Ours"][2] == "0.00" and rows["Ours"][5] == "0.000"
+
+
+def test_results_folder_rejects_stale_and_bad_results(mini, tmp_path):
+    experiment, _ = mini
+    (tmp_path / "table4" / "renamed-row" / "main").mkdir(parents=True)
+    with pytest.raises(InputError, match="has no row 'renamed-row'"):
+        load_results(tmp_path, experiment)
+    shutil.rmtree(tmp_path / "table4" / "renamed-row")
+    (tmp_path / "table4" / "other" / "main").mkdir(parents=True)
+    with pytest.raises(InputError, match="published numbers only"):
+        load_results(tmp_path, experiment)
+    shutil.rmtree(tmp_path / "table4" / "other")
+    bad = tmp_path / "table4" / "ours" / "main"
+    bad.mkdir(parents=True)
+    (bad / "metrics.json").write_text('{"metrics": {"D1-all": "12"}}')
+    with pytest.raises(InputError, match="expected a number or null"):
+        load_results(tmp_path, experiment)
+    with pytest.raises(InputError, match="results folder not found"):
+        load_results(tmp_path / "nowhere", experiment)
+
+
+def test_real_table4_reported_only():
+    rows = _md_rows(to_markdown(build_table(load_experiment("table4"))))
+    assert rows["EPC"][3] == "(>60.97)"
+    assert rows["Self-Mono-SF (Ours)"] == ["31.25", "**34.86**", "23.49", "**47.05**", "0.09"]
+    assert rows["Self-Mono-SF-ft (Ours)"][:4] == ["(2.89)", "(3.91)", "(6.19)", "(7.53)"]
+    assert rows["DF-Net"][4] == "--"
+
+
+def test_tex_escape():
+    assert tex_escape("EPC++§ 5% a_b & {x}") == r"EPC++\S{} 5\% a\_b \& \{x\}"
+    assert tex_escape("δ<1.25²") == r"$\delta$$<$1.25$^2$"
+
+
+def test_tables_command_writes_files(tmp_path, capsys):
+    out = tmp_path / "tables"
+    assert main(["tables", "--table", "6", "--format", "both", "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "table6.md", "table6.tex"]
+    assert r"\textbf{4.853}" in (out / "table6.tex").read_text()
+    assert main(["tables", "--table", "all", "--format", "md"]) == 0
+    printed = capsys.readouterr().out
+    assert all(f"**{e.id}: {e.title}**" in printed for e in load_all())
+    assert main(["tables", "--results", str(tmp_path / "none"), "--table", "1"]) == 2
+
+
+def test_tables_command_reads_results(tmp_path, capsys):
+    _write_result(tmp_path / "results", "table2", "full", "sceneflow", {"D1-all": 31.0, "D2-all": 35.0})
+    assert main(["tables", "--results", str(tmp_path / "results"), "--table", "2"]) == 0
+    row = _md_rows(capsys.readouterr().out)["Full loss"]  # the only measured row: best of its column
+    assert row[:8] == ["✓", "✓", "**31.00**", "31.25", "-0.25", "**35.00**", "**34.86**", "+0.14"]
+
+
+@pytest.mark.skipif(shutil.which("pdflatex") is None, reason="no TeX engine (pdflatex) installed")
+def test_latex_compiles(mini, tmp_path):
+    experiment, published = mini
+    _write_result(tmp_path / "results", "table4", "ours", "main", {"D1-all": 12.5, "a1": 0.84})
+    measured = load_results(tmp_path / "results", experiment)
+    bodies = [to_latex(build_table(experiment, measured, published))]
+    bodies += [to_latex(build_table(e)) for e in load_all()]
+    document = "\n".join(
+        [r"\documentclass{article}", r"\usepackage[margin=1cm,landscape]{geometry}", r"\usepackage{booktabs}", r"\begin{document}"]
+        + [body + r"\clearpage" for body in bodies]
+        + [r"\end{document}"]
+    )  # fmt: skip
+    (tmp_path / "tables.tex").write_text(document)
+    completed = subprocess.run(
+        ["pdflatex", "-interaction=nonstopmode", "-halt-on-error", "tables.tex"],
+        cwd=tmp_path, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert completed.returncode == 0, completed.stdout[-2000:]
+    assert (tmp_path / "tables.pdf").stat().st_size > 0
+
+
+def test_bold_rule_reproduces_the_papers_bold_cells():
+    # The paper's own bold marks (registry flag "bold") against the renderer's rule on all 380 cells.
+    # It differs only where the paper bolds nothing: Table 4's semi-supervised section and Table 7's
+    # stereo train F1-all (Lee et al. is the best of two there).
+    deviations = set()
+    for experiment in load_all():
+        model = build_table(experiment)
+        for (row, column), cell in model.cells.items():
+            if cell.reported is not None and ("bold" in cell.reported.flags) != cell.reported_bold:
+                deviations.add((experiment.id, row, column))
+    assert deviations == {
+        ("table4", "mono-sf", "D1-all"),
+        ("table4", "mono-sf", "D2-all"),
+        ("table4", "mono-sf", "Fl-all"),
+        ("table4", "mono-sf", "SF-all"),
+        ("table7", "lee", "train-Fl-all"),
+    }
+
+
+def test_renders_a_real_score_result(tmp_path, capsys):
+    # A metrics.json exactly as `monosf score` writes it, placed where the runner puts Table 3's single-decoder run.
+    from tests.example_data import write_example
+
+    gt, pred = write_example(tmp_path / "data", n_frames=2, height=40, width=120, seed=5)
+    run_dir = tmp_path / "results" / "table3" / "single-decoder" / "sceneflow"
+    assert (
+        main(["score", str(gt), str(pred), "--out", str(run_dir), "--protocol", "selfmonosf", "--quiet"]) == 0
+    )
+    metrics = json.loads((run_dir / "metrics.json").read_text())["metrics"]
+    assert main(["tables", "--results", str(tmp_path / "results"), "--table", "3"]) == 0
+    out = capsys.readouterr().out
+    row = _md_rows(out)["Scene flow w/ a single decoder"]
+    assert row[0].strip("*") == f"{metrics['D1-all']:.2f}" and row[1].strip("*") == "31.25"
+    assert row[2] == f"{metrics['D1-all'] - 31.25:+.2f}"
+    assert "protocol selfmonosf (description: Self-Mono-SF's own evaluation" in out
+    assert "Environment: monosf-bench" in out
+    assert "Not measured (no result): depth-only, flow-only, separate-decoders." in out
+
+
+def test_measured_values_that_print_alike_are_bold_together(tmp_path):
+    path = tmp_path / "table4.toml"
+    path.write_text(EXPERIMENT.replace('bold = "group"', 'bold = "table"'))
+    experiment = load_experiment_file(path)
+    results = tmp_path / "results"
+    _write_result(results, "table4", "ours", "main", {"D1-all": 12.501})
+    _write_result(results, "table4", "alone", "main", {"D1-all": 12.504})
+    model = build_table(
+        experiment, load_results(results, experiment), tuple(parse_published(PUBLISHED, "m.csv"))
+    )
+    rows = _md_rows(to_markdown(model))
+    assert rows["Ours"][0] == rows["Alone"][0] == "**12.50**"

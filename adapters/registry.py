@@ -126,7 +126,7 @@ def problems() -> list[str]:
 def checkpoint_records() -> dict[str, tuple[int, str]]:
     """Every official checkpoint whose size and sha256 an adapter spec records: name -> (size, sha256).
 
-    Built-in specs record none yet: no official file's hash has been verified here (see the README).
+    Built-in specs record none yet: no official file's hash has been verified here (see docs/models.md).
     """
     records: dict[str, tuple[int, str]] = {}
     for spec in _discover().values():

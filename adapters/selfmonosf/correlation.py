@@ -1,6 +1,6 @@
 """The cost volume of Self-Mono-SF (the official CUDA ``correlation_package``) in pure PyTorch.
 
-The model uses pad 4, kernel 1, max displacement 4, strides 1 (ARCHITECTURE.md section 5). Output channel
+The model uses pad 4, kernel 1, max displacement 4, strides 1 (docs/models.md §5). Output channel
 ``(dy + 4) * 9 + (dx + 4)`` at pixel (y, x) holds
 
     corr[dy, dx](y, x) = (1 / C) * sum_c f1[c, y, x] * f2[c, y + dy, x + dx],   dy, dx in -4..4,

@@ -1,5 +1,5 @@
 """The Self-Mono-SF test-time forward arranged for CPU speed: the computation of
-``two_pass_forward(network.run_pwc, ...)`` (ARCHITECTURE.md sections 3-6), reorganised, not approximated.
+``two_pass_forward(network.run_pwc, ...)`` (docs/models.md §3-6), reorganised, not approximated.
 
 What differs from the reference arrangement, and why each keeps the outputs (to float rounding):
 
@@ -17,7 +17,7 @@ What differs from the reference arrangement, and why each keeps the outputs (to 
 * **Joined heads**: each decoder's scene-flow (3 ch) and disparity (1 ch) head convolutions run as one
   4-channel convolution (each output channel only depends on its own filter).
 * **Evaluation only** (``evaluation_only=True``, what ``predict`` runs): the forward direction (t -> t+1,
-  disparity of t) never reads the backward direction's estimates (ARCHITECTURE.md section 3: the two share
+  disparity of t) never reads the backward direction's estimates (docs/models.md §3: the two share
   weights, not values), and the pipeline's outputs need only ``disp_l1_pp[0]`` and ``flow_f_pp[0]``. So the
   pyramid still sees all four images (the partners' features), but correlation, warping, decoders and the
   context network run on samples ``[t, t mirrored]`` alone, and only those two finest outputs are
@@ -26,7 +26,7 @@ What differs from the reference arrangement, and why each keeps the outputs (to 
   context convolution stacks and the flow / disparity head convolutions run in bfloat16 (each head's 4-channel
   output goes to float32 at once); the residual sums, the sigmoid, the warping geometry and grid sampling, and
   all post-processing stay float32. Running the heads in bf16 saves 8-11 % of the bf16 forward and raises the
-  mean drift against fp32 by 5-30 % of itself, with no change in D1 / D2 outlier status (README,
+  mean drift against fp32 by 5-30 % of itself, with no change in D1 / D2 outlier status (docs/models.md,
   ``bench/perf/benchmarks/bf16_drift.py``): their inputs are bf16 already.
 
 Every stage is an ``nn.Module`` so :mod:`monosf.bench.perf.stage_timing` can attribute time to it (see :func:`stages`).

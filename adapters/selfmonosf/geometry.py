@@ -1,6 +1,6 @@
 """Camera geometry of Self-Mono-SF: intrinsics scaling, disparity <-> depth, back-projection, projection.
 
-Conventions (those of the official code, see ARCHITECTURE.md sections 1, 4 and 7):
+Conventions (those of the official code, see docs/models.md §1, §4 and §7):
 
 * K is a batch of 3 x 3 pinhole matrices ``[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]``;
 * the pixel grid is the integer indices ``u = 0..W-1``, ``v = 0..H-1`` (no half-pixel offset);

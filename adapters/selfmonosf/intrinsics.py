@@ -1,7 +1,7 @@
 """Camera intrinsics for Self-Mono-SF inputs: the frame's own calibration, else the official width lookup.
 
 The official KITTI loaders ignore per-frame calibration and pick ``calib_cam_to_cam_<date>.txt`` by the
-image width (ARCHITECTURE.md section 1.2). The five P_rect_02 left 3 x 3 blocks are embedded below
+image width (docs/models.md §1.2). The five P_rect_02 left 3 x 3 blocks are embedded below
 (values of the KITTI raw-data calibration files).
 """
 

@@ -1,4 +1,4 @@
-"""Network blocks of Self-Mono-SF (ARCHITECTURE.md sections 2 and 3), with the official module names.
+"""Network blocks of Self-Mono-SF (docs/models.md §2 and §3), with the official module names.
 
 The attribute names and nesting reproduce the official state-dict keys (``convs.0.0.weight`` ...), so
 checkpoints load unchanged. Every convolution is 3 x 3 with bias and "same" padding (= dilation);

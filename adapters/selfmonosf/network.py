@@ -1,6 +1,6 @@
 """The Self-Mono-SF network (official ``MonoSceneFlow``): coarse-to-fine loop and two-pass test-time forward.
 
-See ARCHITECTURE.md sections 3 and 6. Levels l = 0..4 use the 256, 192, 128, 96 and 64 channel features
+See docs/models.md §3 and §6. Levels l = 0..4 use the 256, 192, 128, 96 and 64 channel features
 (1/64 ... 1/4 of the input). Every level runs the forward direction (t -> t+1, disparity of t) and the
 backward direction (t+1 -> t, disparity of t+1) with shared weights. Output lists are finest first,
 each estimate bilinearly upsampled x4 (align_corners=True): 256x832, 128x416, 64x208, 32x104, 16x52.
@@ -206,7 +206,7 @@ def two_pass_forward(
     """A normal pass, a pass on both frames mirrored (with the flipped K), and the border blend of the two.
 
     ``run_pass`` is one network pass (:meth:`MonoSceneFlow.run_pwc` or an ONNX session computing it).
-    Returns the normal-pass lists and the ``<name>_pp`` lists (ARCHITECTURE.md section 6).
+    Returns the normal-pass lists and the ``<name>_pp`` lists (docs/models.md §6).
     """
     normal = run_pass(image_t, image_t1, k_t, k_t1)
     flipped = run_pass(torch.flip(image_t, dims=[3]), torch.flip(image_t1, dims=[3]), k_t_flip, k_t1_flip)

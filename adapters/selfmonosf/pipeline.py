@@ -1,6 +1,6 @@
 """The official Self-Mono-SF test-time pipeline, from two uint8 RGB frames to KITTI outputs.
 
-ARCHITECTURE.md sections 1, 6 and 7:
+docs/models.md §1, §6 and §7:
 
 1. RGB / 255 (float32, no normalisation); bilinear resize (align_corners=True) to 256 x 832;
    K scaled by (256 / H, 832 / W); the flipped K has cx -> 832 - cx.

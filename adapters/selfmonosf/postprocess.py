@@ -1,4 +1,4 @@
-"""Flip post-processing of the official test-time forward (ARCHITECTURE.md section 6, steps 4-5).
+"""Flip post-processing of the official test-time forward (docs/models.md §6, steps 4-5).
 
 The second network pass sees both frames mirrored; its outputs are mirrored back ("un-flipped", and for
 scene flow the X component negated) and blended with the normal pass: with x = linspace(0, 1, w),

@@ -1,4 +1,4 @@
-"""The scene-flow warping layer of Self-Mono-SF (``WarpingLayer_SF``, ARCHITECTURE.md section 4).
+"""The scene-flow warping layer of Self-Mono-SF (``WarpingLayer_SF``, docs/models.md §4).
 
 Frame t+1's features are sampled where the points of frame t land after their scene flow:
 

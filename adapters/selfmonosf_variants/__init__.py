@@ -1,7 +1,7 @@
 """The ablation models of Self-Mono-SF (Hur & Roth, CVPR 2020, Tables 1-3 and supplementary Tables 8-9).
 
 Each variant is a CPU port of one official class that loads the official ``.ckpt`` layout with a strict
-key and shape check (ARCHITECTURE.md section 9):
+key and shape check (docs/models.md §9):
 
 * :mod:`.camconv`            - the parameter-free CAM-Conv maps (both CamConv variants);
 * :mod:`.monodepth_net`      - ResNet-18 MonoDepth (BatchNorm + ELU), baseline and CamConv;

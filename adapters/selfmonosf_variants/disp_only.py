@@ -1,6 +1,6 @@
 """``MonoSceneFlow_DispOnly`` (official ``MonoSceneFlow_DisparityOnly``): a monocular disparity network.
 
-ARCHITECTURE.md section 9. The main model's pyramid, decoder body and upconvs without correlation or
+docs/models.md §9. The main model's pyramid, decoder body and upconvs without correlation or
 warping: decoder inputs are the pyramid feature (+ the upconv'd 32-ch feature and the previous
 disparity at levels > 0), i.e. 256 / 225 / 161 / 129 / 97 channels, and every level's head goes through
 0.3 * sigmoid. Frames t and t+1 run independently (``disp_l1``, ``disp_l2``).

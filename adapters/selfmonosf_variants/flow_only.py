@@ -1,6 +1,6 @@
 """``MonoSceneFlow_FlowOnly`` (official ``MonoSceneFlow_OpticalFlowOnly``): a PWC-style 2-D optical-flow network.
 
-ARCHITECTURE.md section 9. The same pyramid, correlation, decoder body, upconvs and context body as the
+docs/models.md §9. The same pyramid, correlation, decoder body, upconvs and context body as the
 main model, but 2-channel flow heads and the 2-D warp (:mod:`.flow_warping`); no disparity, no flip pass.
 Decoder inputs are 81 + C (+ 32 + 2 at levels > 0); the context network reads [feature (32), flow (2)]
 and adds a flow residual. Flow is in pixels of the level where it was estimated and is **not** rescaled

@@ -1,6 +1,6 @@
 """``MonoSceneFlow_CamConv``: the main model with CAM-Conv maps in front of every decoder's pyramid feature.
 
-ARCHITECTURE.md section 9. The decoder input becomes [corr (81), maps (6), feature (C), ...], i.e. 343 / 315
+docs/models.md §9. The decoder input becomes [corr (81), maps (6), feature (C), ...], i.e. 343 / 315
 / 251 / 219 / 187 channels; the correlation still sees the plain features. The official module caches the
 maps of its last initialisation: at level 0 the forward direction gets frame t's K and the backward
 direction frame t+1's, and every later level uses frame t+1's K for both (the pipeline passes equal K).

@@ -1,7 +1,7 @@
 """Registry entries of the Self-Mono-SF ablation models (imported by :mod:`monosf.adapters.catalog`; data only).
 
 Checkpoint names are those of the official ablation archive (``checkpoints/<folder>/<file>`` in the
-official eval scripts, ARCHITECTURE.md section 9).
+official eval scripts, docs/models.md §9).
 """
 
 from __future__ import annotations

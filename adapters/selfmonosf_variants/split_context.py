@@ -1,6 +1,6 @@
 """``MonoSceneFlow_Split_Cont`` (official ``SceneFlow_pwcnet_split_base``): separate context networks.
 
-ARCHITECTURE.md section 9 / supplementary Fig. 6b. The main model's joint decoders, upconvs and warping,
+docs/models.md §9 / supplementary Fig. 6b. The main model's joint decoders, upconvs and warping,
 but the single context network is replaced by two dilated stacks (89-89-89-67-44-22, dilations
 1-2-4-8-16-1), one on [decoder feature, scene flow] (35 ch) ending in a linear 3-ch residual, one on
 [decoder feature, raw disparity logit of level 4] (33 ch) ending in a linear 1-ch head and a sigmoid.

@@ -1,6 +1,6 @@
 """``MonoSceneFlow_Split_Last1..5`` (official ``SceneFlow_pwcnet_split1..5``): decoders split for their last k layers.
 
-ARCHITECTURE.md section 9. Each level's decoder has a shared trunk, then a scene-flow branch and a disparity
+docs/models.md §9. Each level's decoder has a shared trunk, then a scene-flow branch and a disparity
 branch, each ending in a 16-ch feature and a linear head (3 ch scene flow, 1 ch disparity logit):
 
     k = 1: shared 128-128-96-68, branches 16        k = 4: shared 100, branches 100-75-52-16

@@ -2,7 +2,7 @@
 
 Every convolution the full test-time forward executes (both passes, i.e. the normal and the mirrored
 input, each with the pyramid on both frames and both directions of every decoder, upconv and the
-context network) is enumerated from the architecture (ARCHITECTURE.md sections 2, 3 and 6), then each
+context network) is enumerated from the architecture (docs/models.md §2, §3 and §6), then each
 distinct shape is timed alone as a plain eager fp32 NCHW ``nn.Conv2d`` and the medians are summed,
 weighted by how often the forward executes that shape. ``forward_time / floor`` then says how close a
 model implementation gets to "just the convolutions", independently of how fast the machine is.

@@ -18,7 +18,7 @@ def test_forward_holds_152_4_gflop_in_59_convolutions_run_236_times():
     shapes = selfmonosf_convolutions(256, 832)
     assert len(shapes) == 59
     assert sum(shape.count for shape in shapes) == 236
-    # 2 * MACs summed by hand per block (x4 executions each), see ARCHITECTURE.md sections 2-6.
+    # 2 * MACs summed by hand per block (x4 executions each), see docs/models.md §2-6.
     assert sum(shape.flops for shape in shapes) == 152_408_236_032
     assert round(total_gflop(shapes), 1) == 152.4
 

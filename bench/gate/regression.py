@@ -5,6 +5,8 @@ A metric regresses when it is worse than the baseline by more than its tolerance
 outlier rates. A metric the baseline has but the result lacks (or has as null) regresses too, unless
 missing metrics are allowed; metrics only the result has, or whose direction is unknown, are listed
 but not judged.
+
+Result documents are read (and their figures checked) by :mod:`monosf.metrics.io.result_files`.
 """
 
 from __future__ import annotations
@@ -12,11 +14,13 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from pathlib import Path
 
 from monosf.metrics.directions import direction, worse_by
 from monosf.metrics.errors import InputError
-from monosf.metrics.io.json_input import read_json
+
+# The readers live with the other result readers; re-exported for the gate's callers (check, the plugin).
+from monosf.metrics.io.result_files import check_figures as check_figures
+from monosf.metrics.io.result_files import load_metrics as load_metrics
 
 # Figures are written rounded to 1e-6; this absorbs only the float noise of the subtraction.
 _SLACK = 1e-9
@@ -53,33 +57,6 @@ class RegressionReport:
     @property
     def failures(self) -> list[MetricComparison]:
         return [c for c in self.comparisons if c.failed]
-
-
-def _is_number(value: object) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
-def check_figures(metrics: Mapping, source: str) -> None:
-    """Raise InputError unless every figure is a finite number or null.
-
-    A NaN or infinity cannot be compared (NaN is neither better nor worse; JSON has no such numbers, but
-    Python's reader accepts ``NaN``/``Infinity`` literals and overflows like ``1e999``): it is unreadable
-    input, never a pass. ``source`` names the file (or argument) in the message.
-    """
-    for name, value in metrics.items():
-        if value is None:
-            continue
-        if not _is_number(value):
-            raise InputError(
-                f"{source}: metric {name!r} is {type(value).__name__}, expected a number or null"
-            )
-        try:
-            finite = math.isfinite(float(value))
-        except OverflowError:  # an integer beyond float range
-            finite = False
-        if not finite:
-            shown = value if isinstance(value, float) else f"an integer of {len(str(abs(value)))} digits"
-            raise InputError(f"{source}: metric {name!r} is {shown}, expected a finite number or null")
 
 
 def compare_metrics(
@@ -122,19 +99,6 @@ def compare_metrics(
                 status = OK
         comparisons.append(MetricComparison(name, old, new, tolerance, status, worse))
     return RegressionReport(tuple(comparisons))
-
-
-def load_metrics(path: str | Path) -> dict:
-    """A result document (``metrics.json`` or the folder holding it), checked to have a flat ``metrics``
-    dict of name -> number or null."""
-    path = Path(path)
-    if path.is_dir():
-        path = path / "metrics.json"
-    document = read_json(path)
-    if not isinstance(document, dict) or not isinstance(document.get("metrics"), dict):
-        raise InputError(f"{path}: no 'metrics' object (expected a monosf-bench result JSON)")
-    check_figures(document["metrics"], str(path))
-    return document
 
 
 def _fmt(value: float | None, signed: bool = False) -> str:

@@ -30,11 +30,12 @@ from monosf.bench.results.output_paths import OutputClaim, check_cache_dir, clai
 from monosf.bench.results.provenance import digest_of_hashes, environment
 from monosf.metrics.errors import InputError
 from monosf.metrics.io.kitti_layout import GroundTruthFolder, PredictionSource, open_ground_truth
+from monosf.metrics.io.result_files import SCENE_FLOW_SCHEMA, load_result
 from monosf.metrics.kitti import devkit_files, scene_flow
 from monosf.metrics.kitti_folder import PROTOCOL_CARDS, FolderScore, score_folder
 from monosf.reports.tables import kitti_summary
 
-SCHEMA = "monosf-bench/kitti-scene-flow/1"
+SCHEMA = SCENE_FLOW_SCHEMA
 # A result folder written before output markers existed (monosf.bench.results.output_paths): replaced like a marked one.
 LEGACY_LAYOUT = legacy_layout(
     "metrics.json",
@@ -90,36 +91,6 @@ def write_score(staging: Path, score: FolderScore, sources: dict[str, str]) -> d
         "".join(f"{h}  {n}\n" for n, h in sorted(score.input_hashes.items()))
     )
     return document
-
-
-def load_result(out_dir: str | Path) -> tuple[FolderScore, dict]:
-    """Read a scoring result (folder or its metrics.json) back: the :class:`FolderScore` and the document."""
-    out_dir = Path(out_dir)
-    path = out_dir / "metrics.json" if out_dir.is_dir() else out_dir
-    try:
-        document = json.loads(path.read_text())
-    except (OSError, ValueError) as error:
-        raise InputError(f"{path}: cannot read result ({error.__class__.__name__})") from None
-    if not isinstance(document, dict) or document.get("schema") != SCHEMA:
-        raise InputError(f"{path}: not a monosf score result")
-    try:
-        counts = {name: np.array(rows, dtype=np.int64) for name, rows in document["frame_counts"].items()}
-        hashes = {}
-        sums = path.parent / "inputs.sha256"
-        if sums.is_file():
-            for line in sums.read_text().splitlines():
-                digest, name = line.split("  ", 1)
-                hashes[name] = digest
-        score = FolderScore(
-            document["protocol"]["name"],
-            list(document["frames"]),
-            counts,
-            bool(document["has_obj_map"]),
-            hashes,
-        )
-    except (KeyError, TypeError, ValueError) as error:
-        raise InputError(f"{path}: malformed result ({error})") from None
-    return score, document
 
 
 @dataclass(frozen=True)

@@ -23,11 +23,11 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from monosf.bench.results.scene_flow_folder import load_result
 from monosf.metrics.errors import InputError
 from monosf.metrics.io import image_io, kitti_png
 from monosf.metrics.io.json_input import read_json
 from monosf.metrics.io.kitti_layout import PredictionSource, frame_file
+from monosf.metrics.io.result_files import load_result
 from monosf.metrics.kitti_folder import FolderScore
 from monosf.reports.figures import error_maps
 from monosf.reports.number_format import significant

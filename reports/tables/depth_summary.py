@@ -1,10 +1,13 @@
 """The depth-error table of one result (``metrics.json`` of ``monosf score-depth``) as Markdown and LaTeX.
 
 Columns follow the paper's Table 6: Abs Rel, Sq Rel, RMSE, RMSE log (lower is better) and the three
-δ accuracies (higher is better), three decimals as monodepth2 prints them.
+δ accuracies (higher is better), three decimals as monodepth2 prints them. Rendered by
+:mod:`monosf.reports.tables.render`.
 """
 
 from __future__ import annotations
+
+from monosf.reports.tables import render
 
 COLUMNS = (
     ("abs_rel", "Abs Rel", r"Abs Rel"),
@@ -15,39 +18,35 @@ COLUMNS = (
     ("a2", "δ<1.25²", r"$\delta{<}1.25^2$"),
     ("a3", "δ<1.25³", r"$\delta{<}1.25^3$"),
 )
+_MARKDOWN = render.MarkdownStyle(left="---", sub_notes=False)
+_LATEX = render.LatexStyle(float=False)
 
 
 def _caption(result: dict) -> str:
     return f"{len(result['frames'])} frames; protocol {result.get('protocol_summary') or result['protocol']['name']}"
 
 
-def render_markdown(result: dict, label: str) -> str:
-    """One header row, one row for ``label``, and the protocol as a caption line."""
+def depth_table(result: dict, label: str) -> render.Table:
+    """One header row and one row for ``label``, as a :class:`~monosf.reports.tables.render.Table`."""
     metrics = result["metrics"]
-    header = "| Method | " + " | ".join(md for _, md, _ in COLUMNS) + " |"
-    rule = "|---|" + "---:|" * len(COLUMNS)
-    row = f"| {label} | " + " | ".join(f"{metrics[key]:.3f}" for key, _, _ in COLUMNS) + " |"
-    return "\n".join((header, rule, row, "", _caption(result))) + "\n"
+    return render.Table(
+        headers=(render.Cell("Method"), *(render.Cell(md, tex=tex) for _, md, tex in COLUMNS)),
+        sections=(((render.Cell(label), *(render.Cell(f"{metrics[key]:.3f}") for key, _, _ in COLUMNS)),),),
+        align="l" + "r" * len(COLUMNS),
+    )
 
 
-def _latex_escape(text: str) -> str:
-    for char, replacement in (("\\", r"\textbackslash{}"), ("&", r"\&"), ("%", r"\%"), ("_", r"\_"), ("#", r"\#"),
-                              ("<", r"$<$"), (">", r"$>$")):  # fmt: skip
-        text = text.replace(char, replacement)
-    return text
+def render_markdown(result: dict, label: str) -> str:
+    """The table, then the protocol as a caption line."""
+    table = depth_table(result, label)
+    return render.to_markdown(
+        render.Table(table.headers, table.sections, table.align, notes=(_caption(result),)), _MARKDOWN
+    )
 
 
 def render_latex(result: dict, label: str) -> str:
     """A booktabs ``tabular`` with the same row, the protocol as a comment."""
-    metrics = result["metrics"]
-    lines = [
-        f"% {_caption(result)}",
-        r"\begin{tabular}{l" + "r" * len(COLUMNS) + "}",
-        r"\toprule",
-        "Method & " + " & ".join(tex for _, _, tex in COLUMNS) + r" \\",
-        r"\midrule",
-        _latex_escape(label) + " & " + " & ".join(f"{metrics[key]:.3f}" for key, _, _ in COLUMNS) + r" \\",
-        r"\bottomrule",
-        r"\end{tabular}",
-    ]
-    return "\n".join(lines) + "\n"
+    table = depth_table(result, label)
+    return render.to_latex(
+        render.Table(table.headers, table.sections, table.align, caption=_caption(result)), _LATEX
+    )

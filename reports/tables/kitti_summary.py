@@ -1,10 +1,18 @@
-"""The KITTI-style summary of one scoring run: D1 / D2 / Fl / SF x bg / fg / all, occ and noc."""
+"""The KITTI-style summary of one scoring run: D1 / D2 / Fl / SF x bg / fg / all, occ and noc.
+
+Laid out here, rendered by :mod:`monosf.reports.tables.render` (``table.md`` and ``table.tex`` of a
+result folder, and the summary ``monosf score`` prints).
+"""
 
 from __future__ import annotations
+
+from monosf.reports.tables import render
 
 ROWS = ("D1", "D2", "Fl", "SF")
 COLUMNS = (("bg", ""), ("fg", ""), ("all", ""), ("bg", "-noc"), ("fg", "-noc"), ("all", "-noc"))
 HEADERS = ("bg (occ)", "fg (occ)", "all (occ)", "bg (noc)", "fg (noc)", "all (noc)", "density")
+_MARKDOWN = render.MarkdownStyle(left="---")
+_LATEX = render.LatexStyle(font="", caption_below=True)
 
 
 def _cell(value: float | None) -> str:
@@ -26,36 +34,26 @@ def summary_rows(metrics: dict[str, float | None], protocol: str) -> tuple[list[
     return ["outliers %", *HEADERS], rows
 
 
-def to_markdown(metrics: dict[str, float | None], protocol: str, caption: str = "") -> str:
+def summary_table(metrics: dict[str, float | None], protocol: str, caption: str = "") -> render.Table:
+    """The summary as a :class:`~monosf.reports.tables.render.Table`."""
     header, rows = summary_rows(metrics, protocol)
-    lines = [f"**{caption}**", ""] if caption else []
-    lines.append("| " + " | ".join(header) + " |")
-    lines.append("|" + "|".join(["---"] + ["---:"] * (len(header) - 1)) + "|")
-    lines += ["| " + " | ".join(row) + " |" for row in rows]
-    return "\n".join(lines) + "\n"
+    return render.Table(
+        headers=tuple(render.Cell(h) for h in header),
+        sections=(tuple(tuple(render.Cell(c) for c in row) for row in rows),),
+        align="l" + "r" * (len(header) - 1),
+        caption=caption,
+    )
 
 
-def _tex_escape(text: str) -> str:
-    return text.replace("%", r"\%").replace("_", r"\_").replace("&", r"\&")
+def to_markdown(metrics: dict[str, float | None], protocol: str, caption: str = "") -> str:
+    return render.to_markdown(summary_table(metrics, protocol, caption), _MARKDOWN)
 
 
 def to_latex(metrics: dict[str, float | None], protocol: str, caption: str = "") -> str:
-    header, rows = summary_rows(metrics, protocol)
-    spec = "l" + "r" * (len(header) - 1)
-    lines = [r"\begin{table}[t]", r"\centering", rf"\begin{{tabular}}{{{spec}}}", r"\toprule"]
-    lines.append(" & ".join(_tex_escape(h) for h in header) + r" \\")
-    lines.append(r"\midrule")
-    lines += [" & ".join(_tex_escape(c) for c in row) + r" \\" for row in rows]
-    lines += [r"\bottomrule", r"\end{tabular}"]
-    if caption:
-        lines.append(rf"\caption{{{_tex_escape(caption)}}}")
-    lines.append(r"\end{table}")
-    return "\n".join(lines) + "\n"
+    return render.to_latex(summary_table(metrics, protocol, caption), _LATEX)
 
 
 def to_text(metrics: dict[str, float | None], protocol: str) -> str:
     """A fixed-width rendering for the terminal."""
-    header, rows = summary_rows(metrics, protocol)
-    table = [header, *rows]
-    widths = [max(len(r[i]) for r in table) for i in range(len(header))]
-    return "\n".join("  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in table) + "\n"
+    table = summary_table(metrics, protocol)
+    return render.to_text(table, align="r" * len(table.align))

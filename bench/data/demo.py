@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from monosf.bench.experiments import Experiment, Row, load_experiment_file
+from monosf.bench.experiments import Experiment, Row, load_experiment_file, table_spec
 from monosf.bench.results.atomic import output_dir_in_place
 from monosf.bench.results.output_paths import MARKER as MARKER  # re-exported: what marks a demo folder
 from monosf.bench.results.output_paths import claim_output_dir
@@ -187,11 +187,12 @@ def run_demo(config: DemoConfig) -> DemoOutcome:
             json.dumps([s.__dict__ for s in outcome.statuses], indent=1) + "\n"
         )
 
-        measured = load_results(results, experiment)
+        spec = table_spec(experiment)
+        measured = load_results(results, spec)
         tables = out / "tables"
         tables.mkdir()
-        accuracy = demo_summary.accuracy_table(experiment, measured, (UNTRAINED_GROUP,))
-        runtime = demo_summary.runtime_table(experiment, measured, config.threads)
+        accuracy = demo_summary.accuracy_table(spec, measured, (UNTRAINED_GROUP,))
+        runtime = demo_summary.runtime_table(spec, measured, config.threads)
         for name, table in (("accuracy", accuracy), ("runtime", runtime)):
             for suffix, render in (("md", demo_summary.to_markdown), ("tex", demo_summary.to_latex)):
                 path = tables / f"{name}.{suffix}"
@@ -206,7 +207,7 @@ def run_demo(config: DemoConfig) -> DemoOutcome:
             for s in outcome.statuses
             if s.state in ("done", "cached")
         ]
-        reference = demo_summary.reference_row(experiment, measured)
+        reference = demo_summary.reference_row(spec, measured)
         plots_dir = out / "plots"
         plots_dir.mkdir()
         detailed = [labels[r] for r in DETAILED_ROWS if any(s.label == labels[r] for s in scored)]

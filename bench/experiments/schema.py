@@ -1,11 +1,12 @@
 """Experiment definitions: one declarative TOML file per table of the paper (``table1.toml`` ...
-``table7.toml``, ``supp_grid.toml``, ``supp_decoder_split.toml`` in this folder), loaded and checked here.
+``table7.toml``, ``supp_grid.toml``, ``supp_decoder_split.toml`` in this folder), or of your own, loaded
+and checked here.
 
 A file says what the table is made of; nothing here runs anything::
 
-    id = "table4"                       # the file's stem
+    id = "table4"                       # names the results folder (RESULTS/<id>/...); any file name
     title = "..."                       # caption text
-    paper_label = "table:..."           # the \\label of the table in the paper's LaTeX
+    paper_label = "table:..."           # optional: the \\label of the table in the paper's LaTeX
     bold = "group"                      # best value bold per "table", per "group" (section) or "none"
     group_header = "Split"              # optional: show row groups in a first column with this header
     group_labels = { kitti-split = "KITTI" }   # optional display names of row groups
@@ -25,13 +26,14 @@ A file says what the table is made of; nothing here runs anything::
     delta = true                        # optional: show measured - reported (false for runtime)
     bold = true                         # optional: take part in best-value bolding
 
-    [[rows]]                            # in the paper's order
+    [[rows]]                            # in the paper's order; the rows of a group are consecutive
     id = "self-mono-sf"                 # unique in the file; the results folder name
-    label = "Self-Mono-SF (Ours)"
+    label = "Self-Mono-SF (Ours)"       # (optional for a `reported` row: the paper's method name)
     group = "unsupervised"              # optional section
     data = "kitti-2015-train"           # dataset of the row's cells (default of its runs)
     settings = { augmentation = "yes" } # optional
-    adapter = "reported:df-net"         # rows of other papers: a reported adapter, and no runs
+    adapter = "reported:df-net"         # rows of other papers in the shipped tables: a reported adapter, and no runs
+    reported = "table4/self-mono-sf"    # a row of the paper's tables: show its published values here
 
     [rows.runs.sceneflow]               # rows the suite can measure: one or more named runs
     adapter = "selfmonosf"
@@ -42,20 +44,34 @@ A file says what the table is made of; nothing here runs anything::
     unreleased = "why"                  # instead of checkpoint: the weights were never published
 
 Each (row, column) cell is matched to the published-results registry by (table, row, metric, dataset),
-where dataset is the column's ``data``, else the cell's run's ``data``, else the row's ``data``.
-Every problem raises :class:`~monosf.metrics.errors.InputError` naming the file and the key.
+where table and row are the experiment's id and the row's id, or the row's ``reported`` reference, and
+dataset is the column's ``data``, else the cell's run's ``data``, else the row's ``data`` (for a
+``reported`` row: else the data of the paper's row).
+
+The file's shape is declared by the dataclasses below (:mod:`.typed_toml` reads them: keys, types,
+vocabularies); what one key means for another is checked after. Every problem raises
+:class:`~monosf.metrics.errors.InputError`, one line naming the file and the key.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
+import functools
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from monosf.adapters.reported.published import TABLE_NUMBERS, TABLES
+from monosf.adapters.reported.published import (
+    TABLE_NUMBERS,
+    TABLES,
+    PublishedValue,
+    load_published,
+    normalise_table_id,
+)
+from monosf.bench.experiments.typed_toml import decode, entry, not_in_file
 from monosf.metrics.directions import direction, known_metrics
 from monosf.metrics.errors import InputError
 
@@ -65,6 +81,8 @@ DATASETS = {
     "kitti-eigen-test": "Eigen test split of KITTI raw, 697 frames, velodyne depth",
     "synthetic": "procedural KITTI-format scene with exact GT (monosf.bench.data.synthetic_scene), made by `monosf demo`",
 }
+# Frames of the complete dataset: the paper's numbers are over all of them (None: no fixed size).
+DATASET_FRAMES = {"kitti-2015-train": 200, "kitti-2015-test": 200, "kitti-eigen-test": 697, "synthetic": None}
 PROTOCOLS = {
     "selfmonosf": "KITTI scene flow outliers as the official Self-Mono-SF evaluator computes them",
     "devkit": "KITTI scene flow outliers as the official KITTI 2015 devkit (and the server) computes them",
@@ -73,96 +91,92 @@ PROTOCOLS = {
 }
 BOLD_SCOPES = ("table", "group", "none")
 REPORTED_PREFIX = "reported:"
-
-_TOP_KEYS = {
-    "id",
-    "title",
-    "paper_label",
-    "bold",
-    "group_header",
-    "group_labels",
-    "settings",
-    "columns",
-    "rows",
-}
-_SETTING_KEYS = {"key", "header", "header_tex"}
-_COLUMN_KEYS = {
-    "id",
-    "metric",
-    "header",
-    "header_tex",
-    "run",
-    "data",
-    "header_group",
-    "decimals",
-    "delta",
-    "bold",
-}
-_ROW_KEYS = {"id", "label", "group", "data", "settings", "adapter", "runs"}
-_RUN_KEYS = {"adapter", "checkpoint", "protocol", "data", "options", "unreleased"}
+_PACKAGE_DIR = Path(__file__).resolve().parent
 
 
-@dataclass(frozen=True)
+def _known_metric(metric: str, where: str) -> None:
+    """A column's metric must be one the suite writes; a typo would render as "--" in every row."""
+    if direction(metric) is not None:
+        return
+    close = difflib.get_close_matches(metric, known_metrics(), n=3, cutoff=0.6)
+    hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
+    raise InputError(
+        f"{where}: unknown metric {metric!r}{hint} (known: D1|D2|Fl|SF-bg|fg|all[-est][-noc], "
+        f"<X>-density[-noc], Fl-epe, runtime, abs_rel, sq_rel, rmse, rmse_log, a1, a2, a3)"
+    )
+
+
+def _decimals(decimals: int, where: str) -> None:
+    if not 0 <= decimals <= 6:
+        raise InputError(f"{where}: decimals {decimals} outside 0-6")
+
+
+# ---------------------------------------------------------------- the file's shape
+
+
+@dataclass(frozen=True, kw_only=True)
 class Run:
     """One evaluation that yields some of a row's numbers: an adapter, its weights, data and protocol."""
 
-    name: str
-    adapter: str
-    checkpoint: str | None
-    data: str
-    protocol: str
-    options: dict[str, Any] = field(default_factory=dict)
-    unreleased: str | None = None
+    name: str = not_in_file()  # the key under [rows.runs]
+    adapter: str = entry()
+    checkpoint: str | None = entry(default=None)
+    data: str = entry(one_of=DATASETS, default="")  # "" in the file: the row's data
+    protocol: str = entry(one_of=PROTOCOLS)
+    options: dict[str, Any] = entry(default_factory=dict)
+    unreleased: str | None = entry(default=None)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Row:
-    id: str
-    label: str
-    group: str
-    data: str | None
-    settings: dict[str, str]
-    adapter: str | None  # reported:<slug> for rows that are only published numbers
-    runs: dict[str, Run]
+    id: str = entry()
+    label: str = entry(default="")  # required unless `reported` (checked after)
+    group: str = entry(default="")
+    data: str | None = entry(one_of=DATASETS, default=None)
+    settings: dict[str, str] = entry(default_factory=dict)
+    adapter: str | None = entry(default=None)  # reported:<slug> for rows that are only published numbers
+    reported: str | None = entry(default=None)  # "<table>/<row>" of the paper's tables
+    runs: dict[str, Run] = entry(default_factory=dict)
 
     @property
     def measurable(self) -> bool:
         return bool(self.runs)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Column:
-    id: str
-    metric: str
-    header: str
-    header_tex: str
-    run: str | None
-    data: str | None
-    header_group: str
-    decimals: int | None
-    delta: bool
-    bold: bool
+    id: str = entry(default="")  # "" in the file: the metric
+    metric: str = entry(check=_known_metric)
+    header: str = entry()
+    header_tex: str = entry(default="", empty=True)
+    run: str | None = entry(default=None)
+    data: str | None = entry(one_of=DATASETS, default=None)
+    header_group: str = entry(default="")
+    decimals: int | None = entry(check=_decimals, default=None)
+    delta: bool = entry(default=True)
+    bold: bool = entry(default=True)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class SettingColumn:
-    key: str
-    header: str
-    header_tex: str
+    key: str = entry()
+    header: str = entry()
+    header_tex: str = entry(default="", empty=True)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Experiment:
-    id: str
-    title: str
-    paper_label: str
-    bold: str
-    group_header: str
-    group_labels: dict[str, str]
-    settings: tuple[SettingColumn, ...]
-    columns: tuple[Column, ...]
-    rows: tuple[Row, ...]
-    path: str
+    id: str = entry()
+    title: str = entry()
+    paper_label: str = entry(default="")
+    bold: str = entry(one_of=BOLD_SCOPES, default="table")
+    group_header: str = entry(default="")
+    group_labels: dict[str, str] = entry(default_factory=dict)
+    settings: tuple[SettingColumn, ...] = entry(default=())
+    columns: tuple[Column, ...] = entry()
+    rows: tuple[Row, ...] = entry()
+    path: str = not_in_file(default="")
+    builtin: bool = not_in_file(default=False)  # one of the paper's tables shipped in this folder
 
     def run_for(self, row: Row, column: Column) -> Run | None:
         """The run whose result holds this cell, or None (a reported-only row, or a row that lacks that run)."""
@@ -179,8 +193,17 @@ class Experiment:
         run = self.run_for(row, column)
         if run is not None:
             return run.data
+        if row.data is None and row.reported is not None:
+            return _reported_row(row.reported, self.path).data or ""
         assert row.data is not None  # checked when loading
         return row.data
+
+    def published_key(self, row: Row, column: Column) -> tuple[str, str, str, str]:
+        """The (table, row, metric, dataset) of the registry value this cell shows."""
+        table, row_id = (
+            _split_reference(row.reported, self.path) if row.reported is not None else (self.id, row.id)
+        )
+        return (table, row_id, column.metric, self.cell_dataset(row, column))
 
     def row(self, row_id: str) -> Row:
         for row in self.rows:
@@ -189,154 +212,93 @@ class Experiment:
         raise InputError(f"{self.path}: no row {row_id!r}")
 
 
-def _require(table: dict, key: str, where: str, kind: type | tuple[type, ...] = str) -> Any:
-    if key not in table:
-        raise InputError(f"{where}: missing key {key!r}")
-    return _typed(table[key], key, where, kind)
+# ---------------------------------------------------------------- what keys mean for each other
 
 
-def _typed(value: Any, key: str, where: str, kind: type | tuple[type, ...]) -> Any:
-    # bool is an int in Python; TOML keeps them apart, so must we.
-    if not isinstance(value, kind) or (isinstance(value, bool) and bool not in _as_tuple(kind)):
-        names = " or ".join(k.__name__ for k in _as_tuple(kind))
-        raise InputError(f"{where}: key {key!r} must be {names}, not {type(value).__name__}")
-    if isinstance(value, str) and not value.strip() and key not in ("header_tex",):
-        raise InputError(f"{where}: key {key!r} is empty")
-    return value
+def _split_reference(reference: str, where: str) -> tuple[str, str]:
+    table, sep, row = reference.partition("/")
+    if not sep or not table or not row:
+        raise InputError(
+            f"{where}: reported {reference!r} is not '<table>/<row>' (e.g. 'table4/self-mono-sf')"
+        )
+    try:
+        return normalise_table_id(table), row
+    except InputError as error:
+        raise InputError(f"{where}: reported {reference!r}: {error}") from None
 
 
-def _as_tuple(kind: type | tuple[type, ...]) -> tuple[type, ...]:
-    return kind if isinstance(kind, tuple) else (kind,)
-
-
-def _optional(table: dict, key: str, where: str, kind: type | tuple[type, ...], default: Any) -> Any:
-    return _typed(table[key], key, where, kind) if key in table else default
-
-
-def _no_unknown_keys(table: dict, allowed: set[str], where: str) -> None:
-    unknown = sorted(set(table) - allowed)
-    if unknown:
-        raise InputError(f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(allowed))})")
-
-
-def _known(value: str, vocabulary: dict[str, str], key: str, where: str) -> str:
-    if value not in vocabulary:
-        raise InputError(f"{where}: {key} {value!r} is not one of {', '.join(vocabulary)}")
-    return value
-
-
-def _known_metric(metric: str, where: str) -> str:
-    """A column's metric must be one the suite writes; a typo would render as "--" in every row."""
-    if direction(metric) is not None:
-        return metric
-    close = difflib.get_close_matches(metric, known_metrics(), n=3, cutoff=0.6)
-    hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
+def _reported_row(reference: str, where: str) -> Row:
+    """The paper's row that ``reported = "<table>/<row>"`` names."""
+    table, row_id = _split_reference(reference, where)
+    experiment = _shipped(table)
+    for row in experiment.rows:
+        if row.id == row_id:
+            return row
+    close = difflib.get_close_matches(row_id, [r.id for r in experiment.rows], n=1)
+    hint = f"; did you mean '{table}/{close[0]}'?" if close else ""
     raise InputError(
-        f"{where}: unknown metric {metric!r}{hint} (known: D1|D2|Fl|SF-bg|fg|all[-est][-noc], "
-        f"<X>-density[-noc], Fl-epe, runtime, abs_rel, sq_rel, rmse, rmse_log, a1, a2, a3)"
+        f"{where}: reported {reference!r}: {table} has no row {row_id!r}{hint} "
+        f"(rows: {', '.join(r.id for r in experiment.rows)})"
     )
 
 
-def _string_dict(value: Any, key: str, where: str) -> dict[str, str]:
-    table = _typed(value, key, where, dict)
-    for item_key, item in table.items():
-        _typed(item, f"{key}.{item_key}", where, str)
-    return dict(table)
-
-
-def _parse_run(name: str, table: Any, row_data: str | None, where: str) -> Run:
-    table = _typed(table, f"runs.{name}", where, dict)
-    where = f"{where}.runs.{name}"
-    _no_unknown_keys(table, _RUN_KEYS, where)
-    adapter = _require(table, "adapter", where)
-    if adapter.startswith(REPORTED_PREFIX):
-        raise InputError(f"{where}: adapter {adapter!r} holds published numbers only and cannot be a run")
-    checkpoint = _optional(table, "checkpoint", where, str, None)
-    unreleased = _optional(table, "unreleased", where, str, None)
-    if checkpoint is not None and unreleased is not None:
+def _check_run(run: Run, row: Row, where: str) -> Run:
+    if run.adapter.startswith(REPORTED_PREFIX):
+        raise InputError(f"{where}: adapter {run.adapter!r} holds published numbers only and cannot be a run")
+    if run.checkpoint is not None and run.unreleased is not None:
         raise InputError(f"{where}: give 'checkpoint' (archive file name) or 'unreleased' (why), not both")
     # Neither: the adapter needs no weights (baselines, existing prediction folders).
-    data = _optional(table, "data", where, str, row_data)
-    if data is None:
-        raise InputError(f"{where}: missing key 'data' (and the row has none)")
-    return Run(
-        name=name,
-        adapter=adapter,
-        checkpoint=checkpoint,
-        data=_known(data, DATASETS, "data", where),
-        protocol=_known(_require(table, "protocol", where), PROTOCOLS, "protocol", where),
-        options=dict(_optional(table, "options", where, dict, {})),
-        unreleased=unreleased,
-    )
+    if not run.data:
+        if row.data is None:
+            raise InputError(f"{where}: missing key 'data' (and the row has none)")
+        run = dataclasses.replace(run, data=row.data)
+    return run
 
 
-def _parse_row(table: Any, index: int, where: str) -> Row:
-    where = f"{where}: rows[{index}]"
-    table = _typed(table, "rows", where, dict)
-    _no_unknown_keys(table, _ROW_KEYS, where)
-    row_id = _require(table, "id", where)
-    where = f"{where} ({row_id})"
-    data = _optional(table, "data", where, str, None)
-    if data is not None:
-        _known(data, DATASETS, "data", where)
-    runs_table = _optional(table, "runs", where, dict, {})
-    runs = {name: _parse_run(name, run, data, where) for name, run in runs_table.items()}
-    adapter = _optional(table, "adapter", where, str, None)
-    if runs and adapter is not None:
+def _reported_label(reference: str, values: list[PublishedValue], paper_row: Row) -> str:
+    """The default label of a ``reported`` row: the method's name as the registry spells it (the paper's
+    own label says "(Ours)"), with the paper's § mark for stereo training."""
+    methods = list(dict.fromkeys(value.method for value in values))
+    label = methods[0] if len(methods) == 1 else paper_row.label
+    stereo = any("stereo-training" in value.flags for value in values) and "§" not in label
+    return label + ("§" if stereo else "")
+
+
+def _check_row(row: Row, index: int, path: str, columns: tuple[Column, ...]) -> Row:
+    where = f"{path}: rows[{index}] ({row.id})"
+    runs = {name: _check_run(run, row, f"{where}.runs.{name}") for name, run in row.runs.items()}
+    row = dataclasses.replace(row, runs=runs)
+    if runs and row.adapter is not None:
         raise InputError(f"{where}: a row has either 'adapter' (reported numbers only) or 'runs', not both")
+    if row.reported is not None:
+        if row.adapter is not None:
+            raise InputError(f"{where}: a row has either 'adapter' or 'reported', not both")
+        paper_row = _reported_row(row.reported, where)
+        table, row_id = _split_reference(row.reported, where)
+        values = [v for v in load_published() if v.table == table and v.row == row_id]
+        probe = Experiment(id=table, title="", columns=columns, rows=(row,), path=path)
+        shown = {probe.published_key(row, column) for column in columns}
+        matched = [v for v in values if v.cell_key() in shown]
+        if not matched:
+            printed = ", ".join(dict.fromkeys(f"{v.metric} ({v.dataset})" for v in values))
+            raise InputError(
+                f"{where}: reported {row.reported!r} has no value in any column of this table (the paper prints {printed})"
+            )
+        if not row.label:
+            row = dataclasses.replace(row, label=_reported_label(row.reported, matched, paper_row))
+        return row
+    if not row.label:
+        raise InputError(f"{where}: missing key 'label'")
     if not runs:
-        if adapter is None or not adapter.startswith(REPORTED_PREFIX):
-            raise InputError(f"{where}: a row without runs needs adapter = 'reported:<method>'")
-        if data is None:
+        if row.adapter is None or not row.adapter.startswith(REPORTED_PREFIX):
+            raise InputError(
+                f"{where}: a row without runs needs adapter = 'reported:<method>' or reported = '<table>/<row>'"
+            )
+        if row.data is None:
             raise InputError(
                 f"{where}: a reported-only row needs 'data' (where the paper's numbers come from)"
             )
-    return Row(
-        id=row_id,
-        label=_require(table, "label", where),
-        group=_optional(table, "group", where, str, ""),
-        data=data,
-        settings=_string_dict(table.get("settings", {}), "settings", where),
-        adapter=adapter,
-        runs=runs,
-    )
-
-
-def _parse_column(table: Any, index: int, where: str) -> Column:
-    where = f"{where}: columns[{index}]"
-    table = _typed(table, "columns", where, dict)
-    _no_unknown_keys(table, _COLUMN_KEYS, where)
-    metric = _known_metric(_require(table, "metric", where), where)
-    header = _require(table, "header", where)
-    data = _optional(table, "data", where, str, None)
-    if data is not None:
-        _known(data, DATASETS, "data", where)
-    decimals = _optional(table, "decimals", where, int, None)
-    if decimals is not None and not 0 <= decimals <= 6:
-        raise InputError(f"{where}: decimals {decimals} outside 0-6")
-    return Column(
-        id=_optional(table, "id", where, str, metric),
-        metric=metric,
-        header=header,
-        header_tex=_optional(table, "header_tex", where, str, ""),
-        run=_optional(table, "run", where, str, None),
-        data=data,
-        header_group=_optional(table, "header_group", where, str, ""),
-        decimals=decimals,
-        delta=_optional(table, "delta", where, bool, True),
-        bold=_optional(table, "bold", where, bool, True),
-    )
-
-
-def _parse_setting(table: Any, index: int, where: str) -> SettingColumn:
-    where = f"{where}: settings[{index}]"
-    table = _typed(table, "settings", where, dict)
-    _no_unknown_keys(table, _SETTING_KEYS, where)
-    return SettingColumn(
-        key=_require(table, "key", where),
-        header=_require(table, "header", where),
-        header_tex=_optional(table, "header_tex", where, str, ""),
-    )
+    return row
 
 
 def _unique(items, what: str, where: str) -> None:
@@ -347,51 +309,26 @@ def _unique(items, what: str, where: str) -> None:
         seen.add(item)
 
 
-def parse_experiment(data: dict, path: str) -> Experiment:
-    """Build and check an :class:`Experiment` from parsed TOML; ``path`` names the file in messages."""
-    _no_unknown_keys(data, _TOP_KEYS, path)
-    experiment_id = _require(data, "id", path)
-    stem = Path(path).stem
-    if stem != experiment_id and Path(path).suffix == ".toml":
-        raise InputError(f"{path}: id {experiment_id!r} differs from the file name {stem!r}")
-    bold = _optional(data, "bold", path, str, "table")
-    if bold not in BOLD_SCOPES:
-        raise InputError(f"{path}: bold {bold!r} is not one of {', '.join(BOLD_SCOPES)}")
-    settings = tuple(
-        _parse_setting(t, i, path) for i, t in enumerate(_optional(data, "settings", path, list, []))
-    )
-    columns = tuple(_parse_column(t, i, path) for i, t in enumerate(_require(data, "columns", path, list)))
-    rows = tuple(_parse_row(t, i, path) for i, t in enumerate(_require(data, "rows", path, list)))
-    if not columns or not rows:
-        raise InputError(f"{path}: needs at least one column and one row")
-    _unique((c.id for c in columns), "column id", path)
-    _unique((r.id for r in rows), "row id", path)
-    _unique((s.key for s in settings), "setting key", path)
-    experiment = Experiment(
-        id=experiment_id,
-        title=_require(data, "title", path),
-        paper_label=_require(data, "paper_label", path),
-        bold=bold,
-        group_header=_optional(data, "group_header", path, str, ""),
-        group_labels=_string_dict(data.get("group_labels", {}), "group_labels", path),
-        settings=settings,
-        columns=columns,
-        rows=rows,
-        path=path,
-    )
-    _check_cells(experiment)
-    return experiment
-
-
 def _check_cells(experiment: Experiment) -> None:
-    """Every run a column names exists somewhere, and multi-run rows say which run each column uses."""
+    """Every run a column names exists somewhere, multi-run rows say which run each column uses, and
+    the rows of a group are consecutive (a group is a section of the table)."""
     run_names = {name for row in experiment.rows for name in row.runs}
     for column in experiment.columns:
         if column.run is not None and column.run not in run_names:
             raise InputError(
                 f"{experiment.path}: column {column.id!r} names run {column.run!r}, which no row has"
             )
-    for row in experiment.rows:
+    closed: set[str] = set()
+    for index, row in enumerate(experiment.rows):
+        previous = experiment.rows[index - 1].group if index else None
+        if row.group != previous:
+            if row.group in closed:
+                raise InputError(
+                    f"{experiment.path}: rows[{index}] ({row.id}): group {row.group!r} is split; "
+                    "the rows of a group must be consecutive"
+                )
+            if previous is not None:
+                closed.add(previous)
         for setting in experiment.settings:
             if setting.key not in row.settings:
                 raise InputError(f"{experiment.path}: row {row.id!r} has no setting {setting.key!r}")
@@ -408,8 +345,24 @@ def _check_cells(experiment: Experiment) -> None:
                 )
 
 
+def parse_experiment(data: dict, path: str) -> Experiment:
+    """Build and check an :class:`Experiment` from parsed TOML; ``path`` names the file in messages."""
+    experiment = decode(Experiment, data, path, path=path)
+    if not experiment.columns or not experiment.rows:
+        raise InputError(f"{path}: needs at least one column and one row")
+    columns = tuple(dataclasses.replace(c, id=c.id or c.metric) for c in experiment.columns)
+    _unique((c.id for c in columns), "column id", path)
+    _unique((r.id for r in experiment.rows), "row id", path)
+    _unique((s.key for s in experiment.settings), "setting key", path)
+    rows = tuple(_check_row(row, index, path, columns) for index, row in enumerate(experiment.rows))
+    builtin = Path(path).resolve() == _PACKAGE_DIR / f"{experiment.id}.toml"
+    experiment = dataclasses.replace(experiment, columns=columns, rows=rows, builtin=builtin)
+    _check_cells(experiment)
+    return experiment
+
+
 def load_experiment_file(path: str | Path) -> Experiment:
-    """Load and check one experiment file."""
+    """Load and check one experiment file (any name: the file's ``id`` names its results folder)."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -436,6 +389,12 @@ def builtin_ids() -> list[str]:
     return sorted(stems, key=lambda stem: (order.get(stem, len(order)), stem))
 
 
+@functools.cache
+def _shipped(table_id: str) -> Experiment:
+    """A shipped experiment, loaded once per process (what ``reported`` references resolve against)."""
+    return load_experiment(table_id)
+
+
 def load_experiment(name: str) -> Experiment:
     """A shipped experiment by id (``table4``, ``supp_grid``), paper number (``4``; ``8``, ``9`` for the
     supplementary tables) or an experiment file path."""
@@ -444,7 +403,7 @@ def load_experiment(name: str) -> Experiment:
         resource = resources.files(__package__).joinpath(f"{candidate}.toml")
         with resources.as_file(resource) as path:
             experiment = load_experiment_file(path)
-        return experiment
+        return dataclasses.replace(experiment, builtin=True)
     if name.endswith(".toml") or Path(name).exists():
         return load_experiment_file(name)
     raise InputError(
@@ -455,3 +414,8 @@ def load_experiment(name: str) -> Experiment:
 def load_all() -> list[Experiment]:
     """Every shipped experiment, in the paper's order."""
     return [load_experiment(name) for name in builtin_ids()]
+
+
+def shipped_experiment(table_id: str) -> Experiment:
+    """The shipped experiment of a paper table id (cached; for resolving ``reported`` references)."""
+    return _shipped(table_id)

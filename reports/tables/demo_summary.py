@@ -7,6 +7,9 @@ in Markdown and booktabs LaTeX.
 * runtime: the runner's median seconds per frame of ``adapter.predict`` per row, and the ratio
   ``seconds / seconds of the reference``, the reference being the fastest row of the reference group
   (the OpenCV baselines; the trivial floors take microseconds and would make every ratio meaningless).
+
+The experiment arrives as a :class:`~monosf.reports.tables.spec.TableSpec` (its sections are the row
+groups); the tables are rendered by :mod:`monosf.reports.tables.render`.
 """
 
 from __future__ import annotations
@@ -14,11 +17,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from monosf.bench.experiments import DATASETS, Experiment, Row
 from monosf.metrics.directions import best, direction
 from monosf.reports.number_format import significant
-from monosf.reports.tables.paper import MISSING, decimals_of, tex_escape
+from monosf.reports.tables import render
+from monosf.reports.tables.render import MISSING
 from monosf.reports.tables.results_folder import Measured, MeasuredRun
+from monosf.reports.tables.spec import Row, TableSpec
 
 RUNTIME = "runtime"
 
@@ -49,7 +53,7 @@ def _value(run: MeasuredRun | None, metric: str) -> float | None:
     return None if value is None or math.isnan(value) else value
 
 
-def _frames_note(experiment: Experiment, measured: Measured) -> str:
+def _frames_note(experiment: TableSpec, measured: Measured) -> str:
     counts = {}
     for row in experiment.rows:
         run = _result(measured, row)
@@ -65,7 +69,7 @@ def _frames_note(experiment: Experiment, measured: Measured) -> str:
 
 
 def accuracy_table(
-    experiment: Experiment, measured: Measured, set_apart: tuple[str, ...] = ("untrained",)
+    experiment: TableSpec, measured: Measured, set_apart: tuple[str, ...] = ("untrained",)
 ) -> SimpleTable:
     """Outlier metrics of every row (every column of the experiment except ``runtime``)."""
     columns = [c for c in experiment.columns if c.metric != RUNTIME]
@@ -73,20 +77,21 @@ def accuracy_table(
     values = {
         (row.id, c.id): _value(_result(measured, row), c.metric) for row in experiment.rows for c in columns
     }
+    group = {row.id: section.id for section in experiment.sections for row in section.rows}
     rows, bold = [], []
     for row in experiment.rows:
         texts, flags = [row.label], [False]
         for column in columns:
             value = values[(row.id, column.id)]
-            shown = decimals_of(column)
+            shown = column.decimals
             competing = [
                 round(values[(r.id, column.id)], shown)
                 for r in experiment.rows
-                if r.group not in set_apart and values[(r.id, column.id)] is not None
+                if group[r.id] not in set_apart and values[(r.id, column.id)] is not None
             ]
             top = best(column.metric, competing) if column.bold else None
             texts.append(MISSING if value is None else f"{value:.{shown}f}")
-            flags.append(value is not None and row.group not in set_apart and round(value, shown) == top)
+            flags.append(value is not None and group[row.id] not in set_apart and round(value, shown) == top)
         rows.append(texts)
         bold.append(flags)
     protocols = {
@@ -94,17 +99,17 @@ def accuracy_table(
         for run in measured.values()
         if run.protocol
     }
-    datasets = sorted({run.data for row in experiment.rows for run in row.runs.values()})
+    datasets = sorted({(run.data, run.data_text) for row in experiment.rows for run in row.runs.values()})
     notes = [
         "Measured values only (no published numbers exist for this data); outliers in % of GT pixels (occ), "
         "bold = best per column, -- = not produced by the method.",
         "Data: "
-        + "; ".join(f"{d}: {DATASETS[d]}" for d in datasets)
+        + "; ".join(f"{d}: {text}" for d, text in datasets)
         + ". "
         + _frames_note(experiment, measured),
     ]
     notes += [f"Protocol {name}: {description}." for name, description in sorted(protocols, key=str)]
-    apart = [row.label for row in experiment.rows if row.group in set_apart]
+    apart = [row.label for row in experiment.rows if group[row.id] in set_apart]
     if apart:
         notes.append(
             "Not bold, not comparable: "
@@ -122,18 +127,20 @@ def accuracy_table(
     )
 
 
-def reference_row(experiment: Experiment, measured: Measured, group: str = "baseline") -> Row | None:
+def reference_row(experiment: TableSpec, measured: Measured, group: str = "baseline") -> Row | None:
     """The fastest row of ``group`` with a measured runtime (None when there is none)."""
     timed = [
         (value, row)
-        for row in experiment.rows
-        if row.group == group and (value := _value(_result(measured, row), RUNTIME)) is not None and value > 0
+        for section in experiment.sections
+        if section.id == group
+        for row in section.rows
+        if (value := _value(_result(measured, row), RUNTIME)) is not None and value > 0
     ]
     return min(timed, key=lambda pair: pair[0])[1] if timed else None
 
 
 def runtime_table(
-    experiment: Experiment, measured: Measured, threads: int | None, reference_group: str = "baseline"
+    experiment: TableSpec, measured: Measured, threads: int | None, reference_group: str = "baseline"
 ) -> SimpleTable:
     """Median seconds per frame of every row and its ratio to the fastest ``reference_group`` row."""
     reference = reference_row(experiment, measured, reference_group)
@@ -174,47 +181,25 @@ def runtime_table(
 # ---------------------------------------------------------------- rendering
 
 
-def to_markdown(table: SimpleTable) -> str:
-    def cell(text: str, bold: bool) -> str:
-        text = text.replace("|", "\\|")
-        return f"**{text}**" if bold and text != MISSING else text
+def _layout(table: SimpleTable) -> render.Table:
+    return render.Table(
+        headers=tuple(render.Cell(h) for h in table.headers),
+        sections=(
+            tuple(
+                tuple(render.Cell(t, b) for t, b in zip(texts, flags, strict=True))
+                for texts, flags in zip(table.rows, table.bold, strict=True)
+            ),
+        ),
+        align="l" * table.numeric_from + "r" * (len(table.headers) - table.numeric_from),
+        caption=table.title,
+        label=table.label,
+        notes=tuple(table.notes),
+    )
 
-    lines = [f"**{table.title}**", ""]
-    lines.append("| " + " | ".join(table.headers) + " |")
-    n_text = table.numeric_from
-    lines.append("|" + "|".join([":---"] * n_text + ["---:"] * (len(table.headers) - n_text)) + "|")
-    for texts, flags in zip(table.rows, table.bold, strict=True):
-        lines.append("| " + " | ".join(cell(t, b) for t, b in zip(texts, flags, strict=True)) + " |")
-    lines.append("")
-    lines += [f"<sub>{note}</sub>  " for note in table.notes]
-    return "\n".join(lines).rstrip() + "\n"
+
+def to_markdown(table: SimpleTable) -> str:
+    return render.to_markdown(_layout(table))
 
 
 def to_latex(table: SimpleTable) -> str:
-    def cell(text: str, bold: bool, numeric: bool) -> str:
-        if text == MISSING:
-            return "--"
-        body = f"${text}$" if numeric else tex_escape(text)
-        return rf"\textbf{{{body}}}" if bold else body
-
-    spec = "l" * table.numeric_from + "r" * (len(table.headers) - table.numeric_from)
-    lines = [
-        r"\begin{table}[t]",
-        r"\centering",
-        r"\footnotesize",
-        rf"\caption{{{tex_escape(table.title)}}}",
-        rf"\label{{{table.label}}}",
-        rf"\begin{{tabular}}{{{spec}}}",
-        r"\toprule",
-        " & ".join(tex_escape(h) for h in table.headers) + r" \\",
-        r"\midrule",
-    ]
-    for texts, flags in zip(table.rows, table.bold, strict=True):
-        cells = [
-            cell(t, b, i >= table.numeric_from) for i, (t, b) in enumerate(zip(texts, flags, strict=True))
-        ]
-        lines.append(" & ".join(cells) + r" \\")
-    lines += [r"\bottomrule", r"\end{tabular}", r"\par\smallskip"]
-    lines.append(r"\parbox{\linewidth}{\scriptsize " + r" \\ ".join(tex_escape(n) for n in table.notes) + "}")
-    lines.append(r"\end{table}")
-    return "\n".join(lines) + "\n"
+    return render.to_latex(_layout(table))

@@ -1,15 +1,17 @@
 """The measured-results input of ``monosf tables``: a folder the runner fills, one result per run::
 
-    RESULTS/<experiment id>/<row id>/<run name>/metrics.json
+    RESULTS/<table id>/<row id>/<run name>/metrics.json
 
 e.g. ``RESULTS/table1/aug/depth/metrics.json`` and ``RESULTS/table1/aug/sceneflow/metrics.json`` (the
-experiment, row and run names of ``bench/experiments/<experiment id>.toml``). Each ``metrics.json``
-follows the suite's result convention: a flat ``metrics`` dict (name -> number or null), the
-``protocol`` card, ``frames`` and ``provenance`` (whose ``environment`` is shown in the footnote).
-A run's measured runtime goes in its ``metrics`` as ``runtime`` (seconds per frame, median).
+table, row and run names of the experiment file, as a :class:`~monosf.reports.tables.spec.TableSpec`).
+Each ``metrics.json`` follows the suite's result convention (read by
+:func:`monosf.metrics.io.result_files.load_metrics`): a flat ``metrics`` dict (name -> number or null),
+the ``protocol`` card, ``frames``, ``provenance`` (whose ``environment`` is shown in the footnote) and
+optionally ``warnings``. A run's measured runtime goes in its ``metrics`` as ``runtime`` (seconds per
+frame, median).
 
-A run without a folder is simply not measured. A folder that names no row or run of the experiment
-is an error (a stale or misplaced result must not go unnoticed).
+A run without a folder is simply not measured. A folder that names no row or run of the table is an
+error (a stale or misplaced result must not go unnoticed).
 """
 
 from __future__ import annotations
@@ -17,11 +19,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from monosf.bench.experiments import Experiment
-from monosf.bench.gate.regression import load_metrics
 from monosf.metrics.errors import InputError
-
-RESULT_FILE = "metrics.json"
+from monosf.metrics.io.result_files import RESULT_FILE, load_metrics
+from monosf.reports.tables.spec import TableSpec
 
 
 @dataclass(frozen=True)
@@ -33,6 +33,7 @@ class MeasuredRun:
     frames: tuple[str, ...] = ()
     provenance: dict = field(default_factory=dict)
     path: str = ""
+    warnings: tuple[str, ...] = ()
 
 
 Measured = dict[tuple[str, str], MeasuredRun]  # (row id, run name) -> result
@@ -45,25 +46,24 @@ def read_result(path: Path) -> MeasuredRun:
     protocol = document.get("protocol") if isinstance(document.get("protocol"), dict) else {}
     provenance = document.get("provenance") if isinstance(document.get("provenance"), dict) else {}
     frames = tuple(str(f) for f in document.get("frames") or ())
-    return MeasuredRun(metrics, protocol, frames, provenance, str(path))
+    warnings = document.get("warnings") if isinstance(document.get("warnings"), list) else []
+    return MeasuredRun(metrics, protocol, frames, provenance, str(path), tuple(str(w) for w in warnings))
 
 
-def load_results(results_dir: str | Path, experiment: Experiment) -> Measured:
-    """Every measured run of ``experiment`` under ``results_dir`` (see the module docstring)."""
+def load_results(results_dir: str | Path, table: TableSpec) -> Measured:
+    """Every measured run of ``table`` under ``results_dir`` (see the module docstring)."""
     root = Path(results_dir)
     if not root.is_dir():
         raise InputError(f"{root}: results folder not found")
-    table_dir = root / experiment.id
+    table_dir = root / table.id
     measured: Measured = {}
     if not table_dir.is_dir():
         return measured
-    rows = {row.id: row for row in experiment.rows}
+    rows = {row.id: row for row in table.rows}
     for row_dir in sorted(p for p in table_dir.iterdir() if p.is_dir() and not p.name.startswith(".")):
         row = rows.get(row_dir.name)
         if row is None:
-            raise InputError(
-                f"{row_dir}: {experiment.id} has no row {row_dir.name!r} (rows: {', '.join(rows)})"
-            )
+            raise InputError(f"{row_dir}: {table.id} has no row {row_dir.name!r} (rows: {', '.join(rows)})")
         for run_dir in sorted(p for p in row_dir.iterdir() if p.is_dir() and not p.name.startswith(".")):
             if run_dir.name not in row.runs:
                 known = ", ".join(row.runs) or "none: the row is published numbers only"

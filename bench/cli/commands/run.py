@@ -46,6 +46,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
+    import shlex
     from pathlib import Path
 
     from monosf.bench.experiments import load_experiment
@@ -87,8 +88,10 @@ def run(args) -> int:
         runtime = f"  {s.seconds_per_frame:.3f} s/frame" if s.seconds_per_frame else ""
         print(f"{f'{s.row}/{s.run}'.ljust(width)}  {s.state:7s}  {detail}{runtime}")
     ran = sum(s.state in ("done", "cached") for s in statuses)
+    # A shipped table by its id; a file of your own by its path (its id only names the results folder).
+    table = experiment.id if experiment.builtin else args.experiment
     print(
         f"{experiment.id}: {ran} run(s) measured, {len(statuses) - ran} not runnable here; `monosf tables "
-        f"--results {results} --table {experiment.id}` renders them"
+        f"--results {shlex.quote(str(results))} --table {shlex.quote(table)}` renders them"
     )
     return 0

@@ -9,7 +9,7 @@ import sys
 
 import pytest
 from monosf.bench.data.demo import MARKER, UNTRAINED, fresh_output_dir, load_demo_experiment
-from monosf.bench.experiments import builtin_ids
+from monosf.bench.experiments import builtin_ids, table_spec
 from monosf.reports.tables import demo_summary
 from monosf.reports.tables.results_folder import MeasuredRun
 
@@ -44,7 +44,7 @@ def test_accuracy_table_bolds_the_best_comparable_value_only(experiment):
             "selfmonosf-untrained": {"D1-all": 1.0, "D2-all": 100.0, "Fl-all": 100.0, "SF-all": 100.0},
         }
     )
-    table = demo_summary.accuracy_table(experiment, measured)
+    table = demo_summary.accuracy_table(table_spec(experiment), measured)
     by_row = {texts[0]: (texts[1:], flags[1:]) for texts, flags in zip(table.rows, table.bold, strict=True)}
     stereo_texts, stereo_bold = by_row["OpenCV SGBM + DIS (stereo baseline)"]
     assert stereo_texts == ["2.00", "10.00", "20.00", "25.00"] and stereo_bold == [True, True, True, True]
@@ -72,7 +72,7 @@ def test_runtime_table_states_ratios_against_the_fastest_opencv_baseline(experim
         )
         | _measured({"selfmonosf-untrained": {"runtime": 12.0}}, frames=FIVE[:3])
     )
-    table = demo_summary.runtime_table(experiment, measured, threads=2)
+    table = demo_summary.runtime_table(table_spec(experiment), measured, threads=2)
     rows = {texts[0]: texts[1:] for texts in table.rows}
     assert rows["OpenCV SGBM + DIS (stereo baseline)"] == ["0.04", "4", "4"]
     assert rows["OpenCV DIS flow (monocular, Fl only)"] == ["0.01", "1", "4"]
@@ -82,7 +82,7 @@ def test_runtime_table_states_ratios_against_the_fastest_opencv_baseline(experim
     assert reference == ["OpenCV DIS flow (monocular, Fl only)"]
     assert "2 threads pinned" in table.notes[0]
     no_baseline = demo_summary.runtime_table(
-        experiment, _measured({"zero-flow": {"runtime": 0.1}}), threads=2
+        table_spec(experiment), _measured({"zero-flow": {"runtime": 0.1}}), threads=2
     )
     assert [texts[2] for texts in no_baseline.rows] == ["--"] * 5
 

@@ -1,5 +1,6 @@
 """Rendering of the paper's tables: bold placement, Δ sign, missing values, footnotes, the results
-folder, the `monosf tables` command, and (when a TeX engine is installed) LaTeX that compiles."""
+folder, the `monosf tables` command, the two layouts (measured | paper | Δ, and measured rows inside the
+paper's table), and (when a TeX engine is installed) LaTeX that compiles."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import subprocess
 import pytest
 from monosf.adapters.reported.published import parse_published
 from monosf.bench.cli import main
-from monosf.bench.experiments import load_all, load_experiment, load_experiment_file
+from monosf.bench.experiments import load_all, load_experiment, load_experiment_file, table_spec
 from monosf.bench.results.output_paths import MARKER
 from monosf.metrics.errors import InputError
 from monosf.reports.tables.paper import build_table, tex_escape, to_latex, to_markdown
@@ -77,13 +78,13 @@ protocol = "selfmonosf"
 
 # Registry lines must name a known table id, so the hand-made experiment is called "table4".
 PUBLISHED = """table,row,method,metric,value,unit,source,dataset,group,settings,flags
-table4,other,Other,D1-all,10.00,%,Key:2020:X,kitti-2015-train,g1,,
+table4,other,Other,D1-all,10.00,%,Key:2020:X,kitti-2015-train,g1,,bold
 table4,other,Other,a1,0.800,ratio,Key:2020:X,kitti-2015-train,g1,,
 table4,ours,Ours,D1-all,12.00,%,ours,kitti-2015-train,g1,,
-table4,ours,Ours,a1,0.850,ratio,ours,kitti-2015-train,g1,,
+table4,ours,Ours,a1,0.850,ratio,ours,kitti-2015-train,g1,,bold
 table4,ours,Ours,runtime,0.09,s,ours,kitti-2015-train,g1,,
 table4,ours-ft,Ours-ft,D1-all,2.00,%,ours,kitti-2015-train,g1,,parenthesised;trained-on-eval-set
-table4,alone,Alone,D1-all,20.00,%,ours,kitti-2015-train,g2,,
+table4,alone,Alone,D1-all,20.00,%,ours,kitti-2015-train,g2,,bold
 """
 
 CARD = {"name": "selfmonosf", "pooling": "mean over images"}
@@ -99,7 +100,7 @@ ENVIRONMENT = {
 def mini(tmp_path):
     path = tmp_path / "table4.toml"
     path.write_text(EXPERIMENT)
-    return load_experiment_file(path), tuple(parse_published(PUBLISHED, "mini.csv"))
+    return table_spec(load_experiment_file(path), parse_published(PUBLISHED, "mini.csv"))
 
 
 def _write_result(root, table, row, run, metrics):
@@ -113,15 +114,14 @@ def _write_result(root, table, row, run, metrics):
 def _md_rows(markdown: str) -> dict[str, list[str]]:
     rows = {}
     for line in markdown.splitlines():
-        if line.startswith("| ") and not line.startswith("| Method") and not line.startswith("| :"):
+        if line.startswith("| ") and not line.startswith(("| Method", "| :", "| *", "| Split", "| Input")):
             cells = [c.strip() for c in line.strip("|").split("|")]
             rows[cells[0]] = cells[1:]
     return rows
 
 
 def test_reported_only_layout_bold_and_markers(mini):
-    experiment, published = mini
-    markdown = to_markdown(build_table(experiment, {}, published))
+    markdown = to_markdown(build_table(mini, {}))
     rows = _md_rows(markdown)
     assert "| Method | D1-all ↓ | δ<1.25 ↑ | Runtime (s) ↓ |" in markdown
     # group g1: lowest comparable D1 is Other's 10.00 (Ours-ft's parenthesised 2.00 does not compete)
@@ -134,12 +134,11 @@ def test_reported_only_layout_bold_and_markers(mini):
 
 
 def test_measured_columns_delta_sign_and_missing(mini, tmp_path):
-    experiment, published = mini
     _write_result(tmp_path, "table4", "ours", "main", {"D1-all": 12.5, "a1": 0.84, "runtime": 1.234})
     _write_result(tmp_path, "table4", "alone", "main", {"D1-all": 19.0, "a1": None})
-    measured = load_results(tmp_path, experiment)
+    measured = load_results(tmp_path, mini)
     assert sorted(measured) == [("alone", "main"), ("ours", "main")]
-    markdown = to_markdown(build_table(experiment, measured, published))
+    markdown = to_markdown(build_table(mini, measured), layout="delta")
     assert (
         "| Method | D1-all ↓ measured | D1-all ↓ paper | D1-all Δ | δ<1.25 ↑ measured | δ<1.25 ↑ paper "
         in markdown
@@ -156,14 +155,13 @@ def test_measured_columns_delta_sign_and_missing(mini, tmp_path):
 
 
 def test_equal_values_give_zero_delta_without_sign(mini, tmp_path):
-    experiment, published = mini
     _write_result(tmp_path, "table4", "ours", "main", {"D1-all": 12.0, "a1": 0.85})
-    rows = _md_rows(to_markdown(build_table(experiment, load_results(tmp_path, experiment), published)))
+    rows = _md_rows(to_markdown(build_table(mini, load_results(tmp_path, mini)), layout="delta"))
     assert rows["Ours"][2] == "0.00" and rows["Ours"][5] == "0.000"
 
 
 def test_results_folder_rejects_stale_and_bad_results(mini, tmp_path):
-    experiment, _ = mini
+    experiment = mini
     (tmp_path / "table4" / "renamed-row" / "main").mkdir(parents=True)
     with pytest.raises(InputError, match="has no row 'renamed-row'"):
         load_results(tmp_path, experiment)
@@ -182,7 +180,7 @@ def test_results_folder_rejects_stale_and_bad_results(mini, tmp_path):
 
 
 def test_real_table4_reported_only():
-    rows = _md_rows(to_markdown(build_table(load_experiment("table4"))))
+    rows = _md_rows(to_markdown(build_table(table_spec(load_experiment("table4")))))
     assert rows["EPC"][3] == "(>60.97)"
     assert rows["Self-Mono-SF (Ours)"] == ["31.25", "**34.86**", "23.49", "**47.05**", "0.09"]
     assert rows["Self-Mono-SF-ft (Ours)"][:4] == ["(2.89)", "(3.91)", "(6.19)", "(7.53)"]
@@ -214,11 +212,10 @@ def test_tables_command_reads_results(tmp_path, capsys):
 
 @pytest.mark.skipif(shutil.which("pdflatex") is None, reason="no TeX engine (pdflatex) installed")
 def test_latex_compiles(mini, tmp_path):
-    experiment, published = mini
     _write_result(tmp_path / "results", "table4", "ours", "main", {"D1-all": 12.5, "a1": 0.84})
-    measured = load_results(tmp_path / "results", experiment)
-    bodies = [to_latex(build_table(experiment, measured, published))]
-    bodies += [to_latex(build_table(e)) for e in load_all()]
+    measured = load_results(tmp_path / "results", mini)
+    bodies = [to_latex(build_table(mini, measured), layout) for layout in ("delta", "rows")]
+    bodies += [to_latex(build_table(table_spec(e))) for e in load_all()]
     document = "\n".join(
         [r"\documentclass{article}", r"\usepackage[margin=1cm,landscape]{geometry}", r"\usepackage{booktabs}", r"\begin{document}"]
         + [body + r"\clearpage" for body in bodies]
@@ -235,20 +232,21 @@ def test_latex_compiles(mini, tmp_path):
 
 def test_bold_rule_reproduces_the_papers_bold_cells():
     # The paper's own bold marks (registry flag "bold") against the renderer's rule on all 380 cells.
-    # It differs only where the paper bolds nothing: Table 4's semi-supervised section and Table 7's
-    # stereo train F1-all (Lee et al. is the best of two there).
-    deviations = set()
+    # Before issue 15 the rule also bolded where the paper bolds nothing (Table 4's semi-supervised
+    # section: Mono-SF, and Table 7's stereo train F1-all: Lee et al.); now it follows the paper there too.
+    deviations, checked = set(), 0
     for experiment in load_all():
-        model = build_table(experiment)
+        model = build_table(table_spec(experiment))
         for (row, column), cell in model.cells.items():
-            if cell.reported is not None and ("bold" in cell.reported.flags) != cell.reported_bold:
-                deviations.add((experiment.id, row, column))
-    assert deviations == {
-        ("table4", "mono-sf", "D1-all"),
-        ("table4", "mono-sf", "D2-all"),
-        ("table4", "mono-sf", "Fl-all"),
-        ("table4", "mono-sf", "SF-all"),
-        ("table7", "lee", "train-Fl-all"),
+            if cell.reported is not None:
+                checked += 1
+                if ("bold" in cell.reported.flags) != cell.reported_bold:
+                    deviations.add((experiment.id, row, column))
+    assert checked == 380 and deviations == set()
+    plain = {s.id: s.plain_columns for s in table_spec(load_experiment("table4")).sections}
+    assert plain == {
+        "unsupervised": {"runtime"},
+        "semi-supervised": {"D1-all", "D2-all", "Fl-all", "SF-all", "runtime"},
     }
 
 
@@ -275,12 +273,9 @@ def test_renders_a_real_score_result(tmp_path, capsys):
 def test_measured_values_that_print_alike_are_bold_together(tmp_path):
     path = tmp_path / "table4.toml"
     path.write_text(EXPERIMENT.replace('bold = "group"', 'bold = "table"'))
-    experiment = load_experiment_file(path)
+    spec = table_spec(load_experiment_file(path), parse_published(PUBLISHED, "m.csv"))
     results = tmp_path / "results"
     _write_result(results, "table4", "ours", "main", {"D1-all": 12.501})
     _write_result(results, "table4", "alone", "main", {"D1-all": 12.504})
-    model = build_table(
-        experiment, load_results(results, experiment), tuple(parse_published(PUBLISHED, "m.csv"))
-    )
-    rows = _md_rows(to_markdown(model))
+    rows = _md_rows(to_markdown(build_table(spec, load_results(results, spec)), layout="delta"))
     assert rows["Ours"][0] == rows["Alone"][0] == "**12.50**"

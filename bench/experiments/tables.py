@@ -25,6 +25,7 @@ from monosf.bench.experiments.schema import (
     builtin_ids,
     shipped_experiment,
 )
+from monosf.metrics.directions import direction
 from monosf.reports.tables import spec
 
 # The paper every published number of the registry is transcribed from (its own models' numbers are
@@ -114,6 +115,8 @@ def _plain_columns(
     that bold nothing."""
     plain = set()
     for column in experiment.columns:
+        if not column.bold or direction(column.metric) is None:
+            continue  # never bold anyway
         values = [row.published[column.id] for row in rows if column.id in row.published]
         if values and not any(_scope_key(experiment, value) in bolded for value in values):
             plain.add(column.id)

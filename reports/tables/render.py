@@ -34,6 +34,7 @@ _TEX_SPECIAL = {
     "}": r"\}",
     "~": r"\textasciitilde{}",
     "^": r"\textasciicircum{}",
+    "|": r"\textbar{}",
     "§": r"\S{}",
     "λ": r"$\lambda$",
     "δ": r"$\delta$",

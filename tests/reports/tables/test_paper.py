@@ -103,11 +103,14 @@ def mini(tmp_path):
     return table_spec(load_experiment_file(path), parse_published(PUBLISHED, "mini.csv"))
 
 
-def _write_result(root, table, row, run, metrics):
+def _write_result(root, table, row, run, metrics, frames=1, warnings=None):
     folder = root / table / row / run
     folder.mkdir(parents=True)
     document = {"schema": "monosf-bench/kitti-scene-flow/1", "kind": "kitti-scene-flow", "protocol": CARD,
-                "metrics": metrics, "frames": ["000000"], "provenance": {"environment": ENVIRONMENT}}  # fmt: skip
+                "metrics": metrics, "frames": [f"{i:06d}" for i in range(frames)],
+                "provenance": {"environment": ENVIRONMENT}}  # fmt: skip
+    if warnings:
+        document["warnings"] = warnings
     (folder / "metrics.json").write_text(json.dumps(document))
 
 
@@ -245,8 +248,8 @@ def test_bold_rule_reproduces_the_papers_bold_cells():
     assert checked == 380 and deviations == set()
     plain = {s.id: s.plain_columns for s in table_spec(load_experiment("table4")).sections}
     assert plain == {
-        "unsupervised": {"runtime"},
-        "semi-supervised": {"D1-all", "D2-all", "Fl-all", "SF-all", "runtime"},
+        "unsupervised": set(),
+        "semi-supervised": {"D1-all", "D2-all", "Fl-all", "SF-all"},
     }
 
 
@@ -279,3 +282,144 @@ def test_measured_values_that_print_alike_are_bold_together(tmp_path):
     _write_result(results, "table4", "alone", "main", {"D1-all": 12.504})
     rows = _md_rows(to_markdown(build_table(spec, load_results(results, spec)), layout="delta"))
     assert rows["Ours"][0] == rows["Alone"][0] == "**12.50**"
+
+
+# ---------------------------------------------------------------- issue 15 section 3: the rows layout
+
+
+def test_rows_layout_puts_measured_rows_into_the_papers_table(mini, tmp_path):
+    # Scored on the complete dataset (200 frames): measured values compete with the paper's for bold.
+    _write_result(tmp_path, "table4", "ours", "main", {"D1-all": 9.0, "a1": 0.86}, frames=200)
+    _write_result(tmp_path, "table4", "alone", "main", {"D1-all": 25.0}, frames=200)
+    model = build_table(mini, load_results(tmp_path, mini))
+    assert mini.default_layout == "rows"  # a file of one's own
+    markdown = to_markdown(model)
+    assert "| Method | D1-all ↓ | δ<1.25 ↑ | Runtime (s) ↓ |" in markdown  # one column per metric
+    rows = _md_rows(markdown)
+    assert rows["Other§"] == ["10.00", "0.800", "--"]  # beaten by the measured 9.00
+    assert rows["Ours"] == ["12.00", "0.850", "0.09"]
+    assert rows["Ours (measured)"] == ["**9.00**", "**0.860**", "--"]
+    assert rows["Ours-ft"] == ["(2.00)", "--", "--"] and "Ours-ft (measured)" not in rows
+    assert rows["Alone"] == ["**20.00**", "--", "--"] and rows["Alone (measured)"] == ["25.00", "--", "--"]
+    lines = markdown.splitlines()
+    assert lines.index("| *g1* |  |  |  |") < lines.index("| *g2* |  |  |  |")  # the paper's sections
+    assert (
+        "Measured with this suite: Ours (measured), Alone (measured); every other row as published."
+        in markdown
+    )
+    assert "Frames scored: 200 per measured row." in markdown and "Not the complete" not in markdown
+    assert "Not measured (no result): ours-ft." in markdown
+
+
+def test_rows_layout_bolds_no_partial_or_set_apart_measurement(mini, tmp_path):
+    _write_result(
+        tmp_path, "table4", "ours", "main", {"D1-all": 1.0}, frames=3, warnings=["warning: 3 frames"]
+    )
+    _write_result(tmp_path, "table4", "ours-ft", "main", {"D1-all": 0.5}, frames=200)
+    model = build_table(mini, load_results(tmp_path, mini))
+    rows = _md_rows(to_markdown(model, "rows"))
+    assert rows["Ours (measured)"][0] == "1.00" and rows["Ours-ft (measured)"][0] == "0.50"
+    assert rows["Other§"][0] == "**10.00**"  # still the best comparable value
+    assert (
+        not model.cells[("ours", "D1-all")].comparable and not model.cells[("ours-ft", "D1-all")].comparable
+    )
+    footnote = to_markdown(model, "rows")
+    assert "Frames scored per measured row: Ours (measured): 3; Ours-ft (measured): 200." in footnote
+    assert (
+        "Not the complete kitti-2015-train (200 frames): Ours (measured); such rates are not comparable"
+        in footnote
+    )
+    assert "Warning (Ours): 3 frames" in footnote
+    # the delta layout ranks measured values among themselves, as before
+    # (the delta layout ranks measured values among themselves, as before; ours-ft's 0.50 is set apart)
+    assert _md_rows(to_markdown(model, "delta"))["Ours"][0] == "**1.00**"
+    assert "Frames scored per measured row: Ours: 3; Ours-ft: 200." in to_markdown(model, "delta")
+
+
+def test_rows_layout_without_results_shows_rows_the_paper_does_not_print(tmp_path):
+    path = tmp_path / "anything.toml"
+    path.write_text(EXPERIMENT.replace('id = "table4"', 'id = "mine"'))
+    spec = table_spec(load_experiment_file(path))  # id "mine": the registry has no row of it
+    rows = _md_rows(to_markdown(build_table(spec)))
+    assert rows["Ours"] == ["--", "--", "--"] and "Other§" in rows
+    assert "No measured results." in to_markdown(build_table(spec))
+    assert "Reported:" not in to_markdown(build_table(spec))  # nothing published is shown
+
+
+def test_no_bold_where_the_paper_has_none(tmp_path):
+    # Table 4's semi-supervised section has no bold in the paper; a measured value there is not bold either.
+    spec = table_spec(load_experiment("table4"))
+    _write_result(tmp_path, "table4", "self-mono-sf-ft", "sceneflow", {"D1-all": 1.0}, frames=200)
+    _write_result(tmp_path, "table4", "self-mono-sf", "sceneflow", {"D1-all": 20.0}, frames=200)
+    model = build_table(spec, load_results(tmp_path, spec))
+    for layout in ("delta", "rows"):
+        rows = _md_rows(to_markdown(model, layout))
+        assert not any("**" in cell for cell in rows["Mono-SF"] + rows["Self-Mono-SF-ft (Ours)"]), layout
+    delta = _md_rows(to_markdown(model, "delta"))
+    assert delta["Self-Mono-SF (Ours)"][:2] == ["**20.00**", "31.25"]
+    rows = _md_rows(to_markdown(model, "rows"))
+    assert rows["Self-Mono-SF (Ours) (measured)"][0] == "**20.00**" and rows["EPC++"][0] == "23.84"
+    assert rows["Self-Mono-SF-ft (Ours) (measured)"][0] == "1.00"  # trained on these frames: set apart
+
+
+def test_markdown_titles_sections_and_latex_cites_and_rules():
+    table4 = build_table(table_spec(load_experiment("table4")))
+    markdown = to_markdown(table4)
+    assert (
+        "| *Unsupervised* |  |  |  |  |  |" in markdown and "| *Semi-supervised and fine-tuned* |" in markdown
+    )
+    tex = to_latex(table4)
+    assert r"\caption{Monocular scene flow evaluation on KITTI Scene Flow Training}" in tex  # no "table4:"
+    assert r"DF-Net~\cite{Zou:2018:DFN} & 46.50 &" in tex and r"Mono-SF~\cite{Brickwedde:2019:MSF}" in tex
+    assert r"Self-Mono-SF (Ours) & 31.25" in tex  # the paper's own row cites nothing
+    body = tex[tex.index(r"\midrule") : tex.index(r"\bottomrule")]
+    assert body.count(r"\midrule") == 2 and "*" not in tex  # after the header and between the sections
+    assert r"Reported: Hur \& Roth, CVPR 2020~\cite{Hur:2020:SSM}" in tex and "Sources:" not in tex
+    # a table with a section column shows sections there, not as title rows
+    table6 = to_markdown(build_table(table_spec(load_experiment("table6"))))
+    assert (
+        not [line for line in table6.splitlines() if line.startswith("| *")]
+        and "| Eigen | GeoNet |" in table6
+    )
+
+
+def test_latex_uses_one_style_for_measured_and_published_values(mini, tmp_path):
+    _write_result(tmp_path, "table4", "ours", "main", {"D1-all": 12.5, "a1": 0.84, "runtime": 1.234})
+    model = build_table(mini, load_results(tmp_path, mini))
+    delta = to_latex(model, "delta")
+    assert (
+        r"Ours~\cite{Hur:2020:SSM} & \textbf{12.50} & 12.00 & +0.50 & \textbf{0.840} & \textbf{0.850} & -0.010 & 1.23 & 0.09 \\"
+        in delta
+    )
+    assert (
+        r"\multicolumn{3}{c}{D1-all $\downarrow$} \\" not in delta
+    )  # the metric row spans three sub-columns
+    assert r"& \multicolumn{3}{c}{D1-all $\downarrow$} &" in delta and r"meas. & paper & $\Delta$" in delta
+    rows = to_latex(model, "rows")
+    assert (
+        r"Ours~\cite{Hur:2020:SSM} & 12.00 & \textbf{0.850} & 0.09 \\" in rows
+        and r"Ours (measured) & 12.50 & 0.840 & 1.23 \\" in rows
+    )
+    for tex in (delta, rows):
+        body = tex[tex.index(r"\midrule") : tex.index(r"\bottomrule")]
+        assert "$" not in body.replace(r"$\surd$", "")  # numbers are never in math mode
+
+
+def test_a_user_table_cites_only_the_published_rows_it_shows(tmp_path):
+    path = tmp_path / "my method.toml"
+    path.write_text(
+        'id = "mine"\ntitle = "Mine"\n[[columns]]\nmetric = "SF-all"\nheader = "SF1-all"\n'
+        '[[rows]]\nid = "epc-pp"\nreported = "table4/epc-pp"\n'
+        '[[rows]]\nid = "ours"\nreported = "4/self-mono-sf"\nlabel = "Self-Mono-SF"\n'
+    )
+    spec = table_spec(load_experiment_file(path))
+    assert spec.reported_tables == ("table:eval_monosf_kitti_train",) and spec.default_layout == "rows"
+    markdown = to_markdown(build_table(spec))
+    assert "Reported: Hur & Roth, CVPR 2020 (paper table table:eval_monosf_kitti_train);" in markdown
+    assert "Sources: EPC++ [Luo:2019:EPC], Self-Mono-SF [Hur:2020:SSM]." in markdown
+    assert _md_rows(markdown) == {"EPC++": ["(>60.32)"], "Self-Mono-SF": ["**47.05**"]}
+    tex = to_latex(build_table(spec))
+    assert (
+        r"EPC++~\cite{Luo:2019:EPC} & ($>$60.32)" in tex
+        and r"Self-Mono-SF~\cite{Hur:2020:SSM} & \textbf{47.05}" in tex
+    )

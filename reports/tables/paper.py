@@ -39,7 +39,16 @@ from monosf.reports.tables.spec import LAYOUTS, Column, Row, Run, Section, Table
 _ARROW = {LOWER: "↓", HIGHER: "↑"}
 _BOLD_SCOPE_TEXT = {"table": "table", "section": "row group"}
 
-__all__ = ["Cell", "TableModel", "build_table", "footnote_lines", "tex_escape", "to_latex", "to_markdown"]
+__all__ = [
+    "Cell",
+    "TableModel",
+    "build_table",
+    "footnote_lines",
+    "table_layout",
+    "tex_escape",
+    "to_latex",
+    "to_markdown",
+]
 
 
 @dataclass(frozen=True)

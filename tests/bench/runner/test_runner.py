@@ -83,7 +83,7 @@ def test_run_files_results_and_says_what_it_could_not_run(setup, capsys):
     assert document["provenance"]["adapter"] == "folder"
     status = json.loads((tmp / "results" / "runner_test" / ".run_status.json").read_text())
     assert [s["state"] for s in status] == ["done", "skipped"]
-    assert main(["tables", "--results", str(tmp / "results"), "--table", str(experiment)]) in (0, 2)
+    assert main(["tables", "--results", str(tmp / "results"), "--table", str(experiment)]) == 0
 
 
 def test_second_run_is_served_from_the_cache_and_changed_inputs_are_not(setup, capsys):

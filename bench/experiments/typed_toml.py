@@ -17,6 +17,7 @@ rows[2] (my-row).runs.sceneflow``) and the key. Nothing here knows experiments.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import functools
 import types
 import typing
@@ -100,16 +101,18 @@ def _convert(kind: Any, value: Any, key: str, where: str, metadata: typing.Mappi
 def decode(cls: type, table: Any, where: str, *, key: str = "", **filled: Any) -> Any:
     """``table`` (parsed TOML) as a ``cls`` instance; ``filled`` gives the fields that are not file keys.
 
-    ``where`` names the place in messages; a table with a string ``id`` adds it, as ``where (id)``.
+    ``where`` names the place in messages; an array item with a string ``id`` adds it: ``rows[2] (my-row)``.
     """
     if not isinstance(table, dict):
         raise _type_error(table, key or cls.__name__, where, "dict")
+    if isinstance(table.get("id"), str) and table["id"].strip() and where.endswith("]"):
+        where = f"{where} ({table['id']})"
     keys = file_keys(cls)
     unknown = sorted(set(table) - set(keys))
     if unknown:
-        raise InputError(f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(keys))})")
-    if isinstance(table.get("id"), str) and table["id"].strip() and where.endswith("]"):
-        where = f"{where} ({table['id']})"
+        close = difflib.get_close_matches(unknown[0], keys, n=1, cutoff=0.7)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise InputError(f"{where}: unknown key {unknown[0]!r}{hint} (allowed: {', '.join(sorted(keys))})")
     hints = _hints(cls)
     values = dict(filled)
     for field in dataclasses.fields(cls):

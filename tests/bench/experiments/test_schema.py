@@ -241,6 +241,14 @@ def test_every_error_is_one_line_naming_the_file_and_the_key(tmp_path, old, new,
         assert re.match(message.format(path=re.escape(str(path))), text), text
 
 
+def test_a_mistyped_key_gets_a_suggestion(tmp_path):
+    path = _write(tmp_path, GOOD.replace('label = "A"', 'lable = "A"'))
+    with pytest.raises(
+        InputError, match=r"rows\[0\] \(a\): unknown key 'lable'; did you mean 'label'\? \(allowed: "
+    ):
+        load_experiment_file(path)
+
+
 def test_rows_of_a_group_must_be_consecutive(tmp_path):
     rows = "".join(
         f'[[rows]]\nid = "{name}"\nlabel = "{name}"\ngroup = "{group}"\nreported = "table4/df-net"\n'

@@ -1,7 +1,8 @@
 """The depth commands' outputs: a scored depth result folder, and a GT depth file from velodyne scans.
 
 ```
-OUT/metrics.json     depth errors (means over images), protocol card, frames, scale ratios, provenance
+OUT/metrics.json     depth errors (means over images), protocol card, frames, scale ratios, provenance;
+                     with --bootstrap N their intervals over frames
 OUT/per_frame.csv    one row per image: pixels, scale ratio, every error (repr: merges are exact)
 OUT/table.md, .tex   the monodepth2-style table
 ```
@@ -25,6 +26,7 @@ from monosf.bench.results.provenance import digest_of_hashes, environment, sha25
 from monosf.metrics.depth.protocols import METRIC_NAMES, DepthProtocol, get_protocol
 from monosf.metrics.depth.scoring import DepthResult
 from monosf.metrics.errors import InputError
+from monosf.metrics.statistics import BootstrapSettings
 
 SCHEMA = "monosf-bench/depth/1"
 
@@ -87,6 +89,10 @@ def write_depth_folder(
     from monosf.reports.tables.depth_summary import render_latex, render_markdown
 
     markdown = render_markdown(document, label)
+    if "intervals" in document:
+        from monosf.reports.statistics import intervals_markdown
+
+        markdown += "\n" + intervals_markdown(document)
     with atomic_output_dir(out) as staging:
         (staging / "metrics.json").write_text(json.dumps(document, indent=2) + "\n")
         (staging / "per_frame.csv").write_text(per_frame)
@@ -119,6 +125,7 @@ def score_depth_folder(
     label: str | None = None,
     frames: list[str] | None = None,
     show_progress: Callable[[Iterable[str]], Iterable[str]] | None = None,
+    bootstrap: BootstrapSettings | None = None,
 ) -> tuple[dict, str]:
     """Score the depth predictions ``pred`` against ``gt`` under ``protocol`` into the folder ``out``.
 
@@ -132,6 +139,8 @@ def score_depth_folder(
         label: row label of the tables (default: the name of the ``pred`` folder).
         frames: score only these GT frames (default: all of them).
         show_progress: wraps the frame ids to show progress (default: a bar on a terminal).
+        bootstrap: add percentile bootstrap intervals over frames (means of per-image errors) after
+            ``metrics`` (:mod:`monosf.bench.results.statistics`), shown in table.md.
 
     Returns:
         (the metrics.json document, the Markdown table).
@@ -210,6 +219,15 @@ def score_depth_folder(
             "environment": environment(),
         },
     }
+    if bootstrap is not None:
+        from monosf.bench.results import statistics
+
+        figures = statistics.depth_result_figures(
+            [s.errors for s in result.frames], [s.frame_id for s in result.frames]
+        )
+        document = statistics.with_fields_after(
+            document, "metrics", statistics.interval_fields(figures, bootstrap)
+        )
     markdown = write_depth_folder(out, document, per_frame_csv(result), label or Path(pred).resolve().name)
     return document, markdown
 

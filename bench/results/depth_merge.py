@@ -55,8 +55,10 @@ def merge_depth_results(result_dirs: list[Path]) -> tuple[dict, list[dict]]:
     ratios = [float(row["scale_ratio"]) for row in rows if row["scale_ratio"]]
     provenance = dict(first.get("provenance", {}))
     provenance["merged_from"] = [str(Path(p).resolve()) for p in result_dirs]
+    # a shard's bootstrap intervals are over its own frames only: the merge has none
+    kept = {k: v for k, v in first.items() if k not in ("intervals", "confidence", "bootstrap")}
     document = {
-        **first,
+        **kept,
         "metrics": mean_errors(per_image),
         "frames": [row["frame"] for row in rows],
         "pixels": sum(int(row["pixels"]) for row in rows),

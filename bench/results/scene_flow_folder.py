@@ -6,7 +6,8 @@
 ```
 OUT/devkit/stats_<benchmark>.txt            the devkit's files, byte-identical
 OUT/devkit/errors_<benchmark>/<id>_10.txt   ... for every frame (the devkit writes the first 20)
-OUT/metrics.json                            figures (percent), counts, per-frame counts, protocol, provenance
+OUT/metrics.json                            figures (percent), counts, per-frame counts, protocol, provenance;
+                                            with --bootstrap N their intervals over frames
 OUT/per_frame.csv                           one row per frame: every count and rate
 OUT/table.md, OUT/table.tex                 the KITTI-style summary
 OUT/inputs.sha256                           sha256 of every input file (``sha256sum -c`` format)
@@ -25,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from monosf.bench.results import statistics
 from monosf.bench.results.atomic import atomic_output_dir
 from monosf.bench.results.output_paths import OutputClaim, check_cache_dir, claim_output_dir, legacy_layout
 from monosf.bench.results.provenance import digest_of_hashes, environment
@@ -32,6 +34,8 @@ from monosf.metrics.errors import InputError
 from monosf.metrics.io.kitti_layout import GroundTruthFolder, PredictionSource, open_ground_truth
 from monosf.metrics.kitti import devkit_files, scene_flow
 from monosf.metrics.kitti_folder import PROTOCOL_CARDS, FolderScore, score_folder
+from monosf.metrics.statistics import BootstrapSettings
+from monosf.reports.statistics import intervals_markdown
 from monosf.reports.tables import kitti_summary
 
 SCHEMA = "monosf-bench/kitti-scene-flow/1"
@@ -43,10 +47,13 @@ LEGACY_LAYOUT = legacy_layout(
 )
 
 
-def result_document(score: FolderScore, sources: dict[str, str]) -> dict:
-    """The metrics.json content (deterministic for the same inputs: no clock, no host-specific order)."""
+def result_document(
+    score: FolderScore, sources: dict[str, str], bootstrap: BootstrapSettings | None = None
+) -> dict:
+    """The metrics.json content (deterministic for the same inputs: no clock, no host-specific order);
+    with ``bootstrap``, intervals over frames after ``metrics`` (:mod:`monosf.bench.results.statistics`)."""
     fields = list(scene_flow.COUNT_FIELDS) if score.protocol == "devkit" else ["outliers", "gt_pixels"]
-    return {
+    document = {
         "schema": SCHEMA,
         "kind": "kitti-scene-flow",
         "protocol": PROTOCOL_CARDS[score.protocol],
@@ -63,11 +70,17 @@ def result_document(score: FolderScore, sources: dict[str, str]) -> dict:
             "environment": environment(),
         },
     }
+    if bootstrap is None:
+        return document
+    figures = statistics.scene_flow_figures(score, fields)
+    return statistics.with_fields_after(document, "metrics", statistics.interval_fields(figures, bootstrap))
 
 
-def write_score(staging: Path, score: FolderScore, sources: dict[str, str]) -> dict:
+def write_score(
+    staging: Path, score: FolderScore, sources: dict[str, str], bootstrap: BootstrapSettings | None = None
+) -> dict:
     """Write every output file of a scoring run into ``staging``; returns the metrics.json document."""
-    document = result_document(score, sources)
+    document = result_document(score, sources, bootstrap)
     if score.protocol == "devkit":
         devkit_dir = staging / "devkit"
         devkit_dir.mkdir(parents=True, exist_ok=True)
@@ -84,7 +97,10 @@ def write_score(staging: Path, score: FolderScore, sources: dict[str, str]) -> d
         writer.writeheader()
         writer.writerows(rows)
     caption = f"KITTI 2015 scene flow, protocol {score.protocol}, {len(score.frame_ids)} frames"
-    (staging / "table.md").write_text(kitti_summary.to_markdown(document["metrics"], score.protocol, caption))
+    markdown = kitti_summary.to_markdown(document["metrics"], score.protocol, caption)
+    if "intervals" in document:
+        markdown += "\n" + intervals_markdown(document)
+    (staging / "table.md").write_text(markdown)
     (staging / "table.tex").write_text(kitti_summary.to_latex(document["metrics"], score.protocol, caption))
     (staging / "inputs.sha256").write_text(
         "".join(f"{h}  {n}\n" for n, h in sorted(score.input_hashes.items()))
@@ -186,6 +202,7 @@ def score_to_folder(
     on_frame: Callable[[str], None] | None = None,
     note: Callable[[str], None] | None = None,
     fork_workers: bool = False,
+    bootstrap: BootstrapSettings | None = None,
 ) -> dict:
     """Score ``pred`` against ``gt`` and write the result folder ``out`` atomically (module docstring).
 
@@ -197,6 +214,7 @@ def score_to_folder(
         protocol, workers, gt_cache, on_frame, fork_workers: as :func:`monosf.metrics.kitti_folder.score_folder`.
         error_maps: also write error and colour images under ``out/error_maps/``.
         note: receives one-line remarks on the inputs (predictions without GT, no ``obj_map/``).
+        bootstrap: add percentile bootstrap intervals over frames to metrics.json and table.md.
 
     Returns:
         The metrics.json document.
@@ -233,7 +251,7 @@ def score_to_folder(
             on_frame=on_frame, frame_hook=hook, fork_workers=fork_workers,
         )  # fmt: skip
         sources = {"gt": str(Path(gt.root).resolve()), "pred": str(pred.location.resolve())}
-        document = write_score(staging, score, sources)
+        document = write_score(staging, score, sources, bootstrap)
     return document
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 
 from monosf.bench.cli.options import positive_count
+from monosf.bench.cli.statistics_options import add_bootstrap_arguments, bootstrap_settings
 
 NAME = "score"
 HELP = "score disp_0/ disp_1/ flow/ predictions (folder or .zip) against KITTI 2015 scene-flow ground truth"
@@ -26,6 +27,7 @@ def add_arguments(parser) -> None:
     parser.add_argument(
         "--quiet", action="store_true", help="do not print the summary table nor where the results are"
     )
+    add_bootstrap_arguments(parser)
 
 
 def _safe_to_fork(args) -> bool:
@@ -48,8 +50,10 @@ def run(args) -> int:
     from monosf.bench.results.scene_flow_folder import score_to_folder
     from monosf.metrics.frame_selection import parse_frame_spec
     from monosf.metrics.io.kitti_layout import PredictionSource, open_ground_truth
+    from monosf.reports.statistics import intervals_markdown
     from monosf.reports.tables import kitti_summary
 
+    bootstrap = bootstrap_settings(args)
     gt = open_ground_truth(args.gt_dir)
     pred = PredictionSource(args.pred_dir)
     frames = None if args.frames is None else parse_frame_spec(args.frames, list(gt.frame_ids))
@@ -58,9 +62,12 @@ def run(args) -> int:
         gt, pred, args.out, frames, protocol=args.protocol, workers=args.workers, gt_cache=args.gt_cache,
         error_maps=args.error_maps, on_frame=lambda _frame: bar.update(),
         note=lambda text: print(f"note: {text}", file=sys.stderr), fork_workers=_safe_to_fork(args),
+        bootstrap=bootstrap,
     )  # fmt: skip
     bar.close()
     if not args.quiet:
         print(kitti_summary.to_text(document["metrics"], args.protocol), end="")
+        if bootstrap is not None:
+            print("\n" + intervals_markdown(document), end="")
         print(f"results in {args.out}", file=sys.stderr)
     return 0

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import argparse
 
+from monosf.bench.cli.statistics_options import add_bootstrap_arguments, bootstrap_settings
+
 NAME = "score-depth"
 HELP = (
     "score depth predictions against GT depth (Eigen / KITTI 2015 protocols); writes metrics.json and tables"
@@ -57,16 +59,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--gt-disparity", choices=("disp_occ_0", "disp_noc_0"), help="kitti-2015: GT disparity folder"
     )
     parser.add_argument("--label", help="row label in the tables (default: the PRED folder name)")
+    add_bootstrap_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
     from monosf.bench.results.depth_folder import score_depth_folder
 
+    bootstrap = bootstrap_settings(args)
     _, markdown = score_depth_folder(
         args.gt, args.pred, args.out, args.protocol, split=args.split, calib=args.calib,
         pred_format=args.pred_format, crop=args.crop, min_depth=args.min_depth, max_depth=args.max_depth,
         median_scaling=args.median_scaling, scale=args.scale, baseline=args.baseline,
         gt_depth_axis=args.gt_depth_axis, gt_disparity=args.gt_disparity, label=args.label,
+        bootstrap=bootstrap,
     )  # fmt: skip
     print(markdown, end="")
     return 0

@@ -269,3 +269,32 @@ def atomic_write_bytes(out: OutputClaim | str | os.PathLike, data: bytes) -> Non
         raise
     if replaced:
         _announce(claim)
+
+
+@contextlib.contextmanager
+def atomic_output_file(out: OutputClaim) -> Iterator[Path]:
+    """Yield a staging file path beside the claimed file, for outputs too large to build in memory (a
+    submission archive); on success it replaces the target as :func:`atomic_write_bytes` does (the claim
+    checked again under the parent's lock), on any error it is removed and nothing is left behind."""
+    path = out.target
+    created = _make_parents(out)
+    remove_stale(path.parent)
+    tmp = path.parent / staging_name(path.name)
+    try:
+        os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))  # the umask gives the mode
+    except OSError as error:
+        _remove_created(created)
+        raise out.refusal(f"cannot write in {path.parent} ({error.strerror})") from None
+    replaced = False
+    try:
+        yield tmp
+        with locked(path.parent):
+            replaced = out.existing() == "own"
+            os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        _remove_created(created)
+        raise
+    if replaced:
+        _announce(out)

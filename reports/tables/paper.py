@@ -25,6 +25,7 @@ from monosf.metrics.directions import HIGHER, LOWER, best, direction
 from monosf.reports.tables.results_folder import Measured, MeasuredRun
 
 MISSING = "--"
+SUBMITTED = "server†"  # a test-set cell: the run wrote the server's archive (named in the footnote)
 _DEFAULT_DECIMALS = {"abs_rel": 3, "sq_rel": 3, "rmse": 3, "rmse_log": 3, "a1": 3, "a2": 3, "a3": 3}
 _ARROW = {LOWER: "↓", HIGHER: "↑"}
 
@@ -37,6 +38,7 @@ class Cell:
     reported: PublishedValue | None
     measured_bold: bool
     reported_bold: bool
+    submission: str | None = None  # the server archive holding this cell's number, when measured is None
 
     @property
     def delta(self) -> float | None:
@@ -67,6 +69,12 @@ def _measured_value(experiment: Experiment, measured: Measured, row: Row, column
         return None
     value = measured[(row.id, run.name)].metrics.get(column.metric)
     return None if value is None or math.isnan(value) else value
+
+
+def _submission(experiment: Experiment, measured: Measured, row: Row, column: Column) -> str | None:
+    run = experiment.run_for(row, column)
+    result = measured.get((row.id, run.name)) if run is not None else None
+    return result.submission if result is not None else None
 
 
 def _competes(reported: PublishedValue | None) -> bool:
@@ -114,7 +122,8 @@ def build_table(
                 reported_bold = (
                     reported is not None and reported.comparable and reported.value == best_reported
                 )
-            cells[(row.id, column.id)] = Cell(value, reported, measured_bold, reported_bold)
+            archive = _submission(experiment, measured, row, column) if value is None else None
+            cells[(row.id, column.id)] = Cell(value, reported, measured_bold, reported_bold, archive)
     return TableModel(experiment, cells, measured)
 
 
@@ -230,6 +239,14 @@ def footnote_lines(model: TableModel) -> list[str]:
     ]
     if not_measured:
         lines.append("Not measured (no result): " + ", ".join(not_measured) + ".")
+    archives = {
+        (row.label, cell.submission): None
+        for row in experiment.rows
+        for column in experiment.columns
+        if (cell := model.cells[(row.id, column.id)]).submission
+    }
+    for label, archive in archives:
+        lines.append(f"† {label}: ground truth withheld; upload {archive} to the KITTI evaluation server.")
     return lines
 
 
@@ -295,7 +312,8 @@ def to_markdown(model: TableModel) -> str:
             cell = model.cells[(row.id, column.id)]
             reported = _md_bold(_reported_text(cell.reported), cell.reported_bold)
             if model.has_measured:
-                cells.append(_md_bold(_number(cell.measured, decimals_of(column)), cell.measured_bold))
+                shown = SUBMITTED if cell.submission else _number(cell.measured, decimals_of(column))
+                cells.append(_md_bold(shown, cell.measured_bold))
                 cells.append(reported)
                 if column.delta:
                     cells.append(_number(cell.delta, decimals_of(column), signed=True))
@@ -321,6 +339,7 @@ _TEX_SPECIAL = {
     "~": r"\textasciitilde{}",
     "^": r"\textasciicircum{}",
     "§": r"\S{}",
+    "†": r"$\dagger$",
     "λ": r"$\lambda$",
     "δ": r"$\delta$",
     "Δ": r"$\Delta$",
@@ -424,7 +443,12 @@ def to_latex(model: TableModel) -> str:
             cell = model.cells[(row.id, column.id)]
             reported = _tex_bold(tex_escape(_reported_text(cell.reported)), cell.reported_bold)
             if model.has_measured:
-                cells.append(_tex_bold(_tex_number(cell.measured, decimals_of(column)), cell.measured_bold))
+                shown = (
+                    tex_escape(SUBMITTED)
+                    if cell.submission
+                    else _tex_number(cell.measured, decimals_of(column))
+                )
+                cells.append(_tex_bold(shown, cell.measured_bold))
                 cells.append(reported)
                 if column.delta:
                     cells.append(_tex_number(cell.delta, decimals_of(column), signed=True))

@@ -6,7 +6,9 @@ e.g. ``RESULTS/table1/aug/depth/metrics.json`` and ``RESULTS/table1/aug/sceneflo
 experiment, row and run names of ``bench/experiments/<experiment id>.toml``). Each ``metrics.json``
 follows the suite's result convention: a flat ``metrics`` dict (name -> number or null), the
 ``protocol`` card, ``frames`` and ``provenance`` (whose ``environment`` is shown in the footnote).
-A run's measured runtime goes in its ``metrics`` as ``runtime`` (seconds per frame, median).
+A run's measured runtime goes in its ``metrics`` as ``runtime`` (seconds per frame, median). A test-set
+run (ground truth withheld) records the server archive it wrote under ``submission`` (``{"archive":
+"submission.zip", ...}``, named relative to its folder), which the tables show instead of its figures.
 
 A run without a folder is simply not measured. A folder that names no row or run of the experiment
 is an error (a stale or misplaced result must not go unnoticed).
@@ -33,6 +35,7 @@ class MeasuredRun:
     frames: tuple[str, ...] = ()
     provenance: dict = field(default_factory=dict)
     path: str = ""
+    submission: str | None = None  # the server archive of a test-set run (absolute path), if it wrote one
 
 
 Measured = dict[tuple[str, str], MeasuredRun]  # (row id, run name) -> result
@@ -45,7 +48,10 @@ def read_result(path: Path) -> MeasuredRun:
     protocol = document.get("protocol") if isinstance(document.get("protocol"), dict) else {}
     provenance = document.get("provenance") if isinstance(document.get("provenance"), dict) else {}
     frames = tuple(str(f) for f in document.get("frames") or ())
-    return MeasuredRun(metrics, protocol, frames, provenance, str(path))
+    record = document.get("submission")
+    archive = record.get("archive") if isinstance(record, dict) else None
+    submission = str(Path(path).parent / archive) if isinstance(archive, str) and archive else None
+    return MeasuredRun(metrics, protocol, frames, provenance, str(path), submission)
 
 
 def load_results(results_dir: str | Path, experiment: Experiment) -> Measured:

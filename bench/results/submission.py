@@ -345,3 +345,63 @@ def build_submission(
 
         digest = sha256_file(staging)
     return Submission(out.path, benchmark, len(members), digest)
+
+
+# ------------------------------------------------------------------------------------------ runner results
+
+RESULT_SCHEMA = "monosf-bench/kitti-submission/1"
+
+
+def submission_benchmark(metrics: list[str]) -> str:
+    """The KITTI 2015 benchmark a test-set run submits to, from the metrics its table columns show:
+    only ``Fl-*`` -> ``flow``, only ``D1-*`` -> ``stereo``, anything else -> ``scene-flow``."""
+    families = {name.split("-")[0] for name in metrics if name.split("-")[0] in ("D1", "D2", "Fl", "SF")}
+    if families == {"Fl"}:
+        return "flow"
+    if families == {"D1"}:
+        return "stereo"
+    return "scene-flow"
+
+
+def write_submission_result(
+    pred: str | os.PathLike,
+    benchmark: str,
+    out: str | os.PathLike,
+    data: str | os.PathLike,
+    frames: list[str],
+) -> dict:
+    """A test-set result folder: ``OUT/submission.zip`` (the server's archive of ``pred``) and
+    ``OUT/metrics.json`` recording it under ``submission`` (the archive named relative to OUT). The KITTI
+    2015 server takes all 200 test frames: for other ``frames`` no archive is written and ``submission``
+    says why. ``out`` is a new folder inside one the caller owns (the runner's staging). Returns the document."""
+    from monosf.bench.results.provenance import environment
+
+    out = Path(out)
+    out.mkdir(parents=True)
+    expected = list(expected_names(benchmark))
+    if frames == expected:
+        record = build_submission(pred, benchmark, out / ARCHIVE, data).record(relative_to=out)
+    else:
+        record = {
+            "archive": None,
+            "benchmark": benchmark,
+            "reason": f"{len(frames)} of the {len(expected)} test frames were run; the server takes all "
+            f"{len(expected)} ({expected[0]} ... {expected[-1]}): run without --frames",
+        }
+    document = {
+        "schema": RESULT_SCHEMA,
+        "kind": "kitti-submission",
+        "protocol": {
+            "name": "devkit",
+            "scored_by": "the KITTI 2015 evaluation server (ground truth withheld): upload the archive",
+        },
+        "metrics": {},
+        "frames": list(frames),
+        "submission": record,
+        "provenance": {
+            "sources": {"pred": str(Path(pred).resolve()), "data": str(Path(data).resolve())},
+            "environment": environment(),
+        },
+    }
+    (out / "metrics.json").write_text(json.dumps(document, indent=1) + "\n")
+    return document

@@ -21,6 +21,10 @@ RESULTS and the cache are claimed as folders of ``monosf run`` (:func:`monosf.be
 apart from every input, refused when they hold anything else); a result folder is replaced only when it
 is an earlier result, and several runs may share them: every staging name is unique to its process,
 the cache's bookkeeping is updated under a lock, and staging left by killed runs is removed.
+``kitti-2015-test`` runs (Table 5; Table 7's "Test" column) have no GT here: step 2 packs the predictions
+into the KITTI server's archive instead (:func:`monosf.bench.results.submission.write_submission_result`:
+``RESULTS/<experiment>/<row>/<run>/submission.zip``, recorded under ``submission`` in its metrics.json), for
+the benchmark the run's table columns ask for (scene flow, flow or stereo); all 200 frames, no shards.
 ``kitti-eigen-test`` rows read the KITTI raw layout, a split file and a GT depth file
 (:mod:`monosf.bench.runner.eigen_data`); their ``--frames`` numbers are positions in the split file (0 = first line).
 With ``shard=(i, n)`` only block i of n of the frames is evaluated and results go to
@@ -63,10 +67,13 @@ SCENE_FLOW_PROTOCOLS = ("devkit", "selfmonosf")
 DEPTH_PROTOCOLS = ("kitti-2015", "eigen-selfmonosf", "eigen")
 CACHE_FORMAT = "1"
 
-# Where a dataset may sit under --data-root (first match wins), for the datasets the runner can score.
+# Where a dataset may sit under --data-root (first match wins), for the datasets the runner can score
+# (kitti-2015-test: predicted and packed into the server's archive, its GT being withheld).
 DATASET_LAYOUTS = {
     "kitti-2015-train": ("data_scene_flow/training", "kitti-2015-train", "training", "."),
+    "kitti-2015-test": ("data_scene_flow/testing", "kitti-2015-test", "testing"),
 }
+TEST_SET = "kitti-2015-test"
 
 
 @dataclass
@@ -102,23 +109,34 @@ def _is_kitti_training(path: Path) -> bool:
     return (path / "image_2").is_dir() and (path / "disp_occ_0").is_dir()
 
 
+def _is_kitti_testing(path: Path) -> bool:
+    return (path / "image_2").is_dir() and not (path / "disp_occ_0").is_dir()
+
+
+def _is_dataset(name: str, path: Path) -> bool:
+    return _is_kitti_testing(path) if name == TEST_SET else _is_kitti_training(path)
+
+
 def resolve_dataset(name: str, config: RunnerConfig) -> tuple[Path | EigenTestData | None, str]:
     """(folder or Eigen test set, "") or (None, why not)."""
     if name == eigen_data.NAME:
         return eigen_data.resolve_eigen(config.datasets.get(name), config.data_root, config.eigen_split)
     if name in config.datasets:
         path = config.datasets[name]
-        return (path, "") if _is_kitti_training(path) else (None, f"{path}: not a KITTI training folder")
+        if _is_dataset(name, path):
+            return path, ""
+        kind = "testing folder (image_2/, no GT)" if name == TEST_SET else "training folder"
+        return None, f"{path}: not a KITTI {kind}"
     if name not in DATASET_LAYOUTS:
         return (
             None,
-            f"dataset {name!r} is not runnable here (the runner scores kitti-2015-train, kitti-eigen-test)",
+            f"dataset {name!r} is not runnable here (the runner runs {', '.join(DATASET_LAYOUTS)}, kitti-eigen-test)",
         )
     if config.data_root is None:
         return None, "no --data-root given"
     for layout in DATASET_LAYOUTS[name]:
         path = (config.data_root / layout).resolve()
-        if _is_kitti_training(path):
+        if _is_dataset(name, path):
             return path, ""
     return None, f"{name} not found under {config.data_root}"
 
@@ -233,6 +251,13 @@ def _record_frame(entry: Path, frame_id: str, seconds: float, digest: str) -> No
             atomic_write_bytes(entry / name, (json.dumps(document, indent=1) + "\n").encode())
 
 
+def _submission_benchmark(experiment: Experiment, row: Row, run: Run) -> str:
+    """The server benchmark of a test-set run: from the metrics of the table columns it fills."""
+    from monosf.bench.results.submission import submission_benchmark
+
+    return submission_benchmark([c.metric for c in experiment.columns if experiment.run_for(row, c) is run])
+
+
 def _cache_entry(_folder: Path) -> bool:
     return True  # any entry under a cache key of the claimed cache is the runner's
 
@@ -292,6 +317,8 @@ class Runner:
                     why_not = data_why
                 if not why_not and run.protocol not in SCENE_FLOW_PROTOCOLS + DEPTH_PROTOCOLS:
                     why_not = f"protocol {run.protocol!r} has no scorer"
+                if not why_not and run.data == TEST_SET:
+                    why_not = self._test_set_why_not(run)
                 if not why_not and isinstance(data, EigenTestData):
                     if run.protocol not in DEPTH_PROTOCOLS or run.protocol == "kitti-2015":
                         why_not = f"protocol {run.protocol!r} does not score {eigen_data.NAME}"
@@ -301,6 +328,14 @@ class Runner:
                         data, why_not = eigen_data.resolve_gt(data, axis, self.config.eigen_gt, cache)
                 planned.append((row, run, checkpoint, data, why_not))
         return planned
+
+    def _test_set_why_not(self, run: Run) -> str:
+        """Why a kitti-2015-test run (predicted, then packed for the server) cannot go ahead, or ""."""
+        if run.protocol not in SCENE_FLOW_PROTOCOLS:
+            return f"{TEST_SET} has no GT here: only scene-flow / flow / stereo runs make a server archive"
+        if self.config.shard is not None:
+            return "a KITTI server archive needs all test frames in one run (run it without --shard)"
+        return ""
 
     # -- execution --------------------------------------------------------------------------------
     def run_experiment(self, experiment: Experiment) -> list[RunStatus]:
@@ -370,14 +405,17 @@ class Runner:
                 "adapter": run.adapter,
                 "options": run.options,
                 "checkpoint_sha256": checkpoint_sha,
+                # test frames share the ids of training frames: their own entry (training keys unchanged)
+                **({"dataset": TEST_SET} if run.data == TEST_SET else {}),
             }
         )
+        benchmark = _submission_benchmark(experiment, row, run) if run.data == TEST_SET else None
         if isinstance(data, EigenTestData):
             inputs = {frame_id: eigen_data.input_digest(data, frame_id) for frame_id in frames}
             gt_hashes = eigen_data.gt_hashes(data)
         else:
             inputs = {frame_id: _frame_input_digest(data, frame_id) for frame_id in frames}
-            gt_hashes = _gt_hashes(data, frames)
+            gt_hashes = {} if benchmark else _gt_hashes(data, frames)
         result_key = _digest(
             {
                 "prediction": prediction_key,
@@ -387,6 +425,7 @@ class Runner:
                 "frames": frames,
                 # only when set, so that the keys of results without error images stay as they were
                 **({"error_maps": True} if self.config.error_maps else {}),
+                **({"submission": benchmark} if benchmark else {}),
             }
         )
         label = f"{experiment.id}/{row.id}/{run.name}"
@@ -401,7 +440,12 @@ class Runner:
             predictions = self._predict(run, checkpoint, checkpoint_sha, data, inputs, prediction_key, label)
             entry = claim_output_dir(cached_result, PRODUCER, option="", legacy=_cache_entry, announce=False)
             with atomic_output_dir(entry) as staging:
-                self._score(run, data, predictions, frames, staging / "score")
+                if benchmark:
+                    from monosf.bench.results.submission import write_submission_result
+
+                    write_submission_result(predictions, benchmark, staging / "score", data, frames)
+                else:
+                    self._score(run, data, predictions, frames, staging / "score")
                 timing = json.loads((predictions / "timing.json").read_text())
                 per_frame = [timing[f] for f in frames if f in timing]
                 runtime = statistics.median(per_frame[1:] or per_frame) if per_frame else None

@@ -84,6 +84,8 @@ def run(args) -> int:
     width = max(len(f"{s.row}/{s.run}") for s in statuses)
     for s in statuses:
         detail = s.reason or s.result
+        if s.result and (Path(s.result) / "submission.zip").is_file():
+            detail += " (submission.zip: for the KITTI server)"
         runtime = f"  {s.seconds_per_frame:.3f} s/frame" if s.seconds_per_frame else ""
         print(f"{f'{s.row}/{s.run}'.ljust(width)}  {s.state:7s}  {detail}{runtime}")
     ran = sum(s.state in ("done", "cached") for s in statuses)

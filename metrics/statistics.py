@@ -19,8 +19,8 @@ resampled values (numpy's default linear interpolation between order statistics)
 
 A comparison of results A and B on the same frames uses the same resamples for both (paired): the
 difference Δ = B - A is recomputed on each, giving a percentile interval of Δ and the two-sided p-value of
-the centred bootstrap test of "no difference" (Davison & Hinkley 1997, §4.4; with their +1 correction, so
-it is never 0)::
+the centred bootstrap test of "no difference" (Davison & Hinkley 1997, ch. 4, with their +1 correction,
+so it is never 0)::
 
     p = (1 + #{b : |Δ*_b - Δ| >= |Δ|}) / (B + 1)
 

@@ -130,8 +130,14 @@ def load_compared(path: str | os.PathLike) -> ComparedResult:
             raise InputError(f"{file.parent / 'per_frame.csv'}: frames differ from its metrics.json")
         if not frame_ids:
             raise InputError(f"{given}: result has no frames")
-        gt = (document.get("provenance") or {}).get("gt") or {}
+        provenance = document.get("provenance") or {}
+        gt = provenance.get("gt") or {}
         digest = gt.get("digest") if isinstance(gt, dict) else None
+        if isinstance(provenance.get("dataset"), dict):
+            digest = (
+                None  # a runner's Eigen result: its GT file was a subset written for the run, not the data
+            )
+
         figures = depth_result_figures(per_image, frame_ids)
         return ComparedResult(given, "depth", document["protocol"], figures, document["metrics"], digest)
     raise InputError(f"{file}: not a monosf score or score-depth result")

@@ -36,6 +36,8 @@ from monosf.reports.tables.render import MISSING, Cite, tex_escape
 from monosf.reports.tables.results_folder import Measured, MeasuredRun
 from monosf.reports.tables.spec import LAYOUTS, Column, Row, Run, Section, TableSpec
 
+SUBMITTED = "server†"  # a test-set cell: its run wrote the server's archive (named in the footnote)
+
 _ARROW = {LOWER: "↓", HIGHER: "↑"}
 _BOLD_SCOPE_TEXT = {"table": "table", "section": "row group"}
 
@@ -62,6 +64,7 @@ class Cell:
     comparable: bool = True  # the measured value may be ranked against the paper's
     rows_measured_bold: bool = False  # rows layout: best of published and comparable measured values
     rows_reported_bold: bool = False
+    submission: str | None = None  # the server archive holding this cell's number, when measured is None
 
     @property
     def delta(self) -> float | None:
@@ -114,12 +117,15 @@ def build_table(spec: TableSpec, measured: Measured | None = None) -> TableModel
     """Match every (row, column) with its measured and published value and decide the bold ones."""
     measured = measured or {}
     raw: dict[tuple[str, str], tuple[float | None, PublishedValue | None, bool]] = {}
+    archives: dict[tuple[str, str], str] = {}
     for row in spec.rows:
         for column in spec.columns:
             value, result = _measured_value(measured, row, column)
             reported = row.published.get(column.id)
             complete = result is None or _complete(row.runs[row.column_runs[column.id]], result)
             raw[(row.id, column.id)] = (value, reported, _competes(reported) and complete)
+            if value is None and result is not None and result.submission:
+                archives[(row.id, column.id)] = result.submission
     cells = {}
     for section in spec.sections:
         scope = spec.bold_scope(section)
@@ -148,7 +154,15 @@ def build_table(spec: TableSpec, measured: Measured | None = None) -> TableModel
                         value is not None and comparable and round(value, shown) == best_together,
                         is_published and reported.value == best_together,
                     ]
-                cells[(row.id, column.id)] = Cell(value, reported, flags[0], flags[1], comparable, *flags[2:])
+                cells[(row.id, column.id)] = Cell(
+                    value,
+                    reported,
+                    flags[0],
+                    flags[1],
+                    comparable,
+                    *flags[2:],
+                    archives.get((row.id, column.id)),
+                )
     return TableModel(spec, cells, measured)
 
 
@@ -169,6 +183,10 @@ def _number(value: float | None, decimals: int, signed: bool = False) -> str:
     if signed and round(value, decimals) == 0:
         return f"{0:.{decimals}f}"  # no "+0.00" / "-0.00": a difference that rounds away is none
     return f"{value:+.{decimals}f}" if signed else f"{value:.{decimals}f}"
+
+
+def _measured_text(cell: Cell, column: Column) -> str:
+    return SUBMITTED if cell.submission else _number(cell.measured, column.decimals)
 
 
 def _setting_text(value: str) -> str:
@@ -354,6 +372,16 @@ def footnote_lines(model: TableModel, layout: str | None = None, latex: bool = F
     not_measured = [row.id for row in spec.rows if row.runs and not model.is_measured(row)]
     if not_measured:
         lines.append(("Not measured (no result): " + ", ".join(not_measured) + ".",))
+    archives = _distinct(
+        [
+            (row.label, cell.submission)
+            for row in spec.rows
+            for column in spec.columns
+            if (cell := model.cells[(row.id, column.id)]).submission
+        ]
+    )
+    for label, archive in archives:
+        lines.append((f"† {label}: ground truth withheld; upload {archive} to the KITTI evaluation server.",))
     return lines
 
 
@@ -437,9 +465,7 @@ def table_layout(model: TableModel, layout: str | None = None, latex: bool = Fal
                 for column, cell in zip(spec.columns, cells, strict=True):
                     reported = render.Cell(_reported_text(cell.reported), cell.reported_bold)
                     if split:
-                        values.append(
-                            render.Cell(_number(cell.measured, column.decimals), cell.measured_bold)
-                        )
+                        values.append(render.Cell(_measured_text(cell, column), cell.measured_bold))
                         values.append(reported)
                         if column.delta:
                             values.append(render.Cell(_number(cell.delta, column.decimals, signed=True)))
@@ -455,7 +481,7 @@ def table_layout(model: TableModel, layout: str | None = None, latex: bool = Fal
                 lines.append((*_lead_cells(spec, section, row, row.label, not lines, cite=True), *values))
             if row.runs and (model.is_measured(row) or not row.published):
                 values = [
-                    render.Cell(_number(cell.measured, column.decimals), cell.rows_measured_bold)
+                    render.Cell(_measured_text(cell, column), cell.rows_measured_bold)
                     for column, cell in zip(spec.columns, cells, strict=True)
                 ]
                 lead_cells = _lead_cells(spec, section, row, _measured_label(row), not lines, cite=False)

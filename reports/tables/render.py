@@ -36,6 +36,7 @@ _TEX_SPECIAL = {
     "^": r"\textasciicircum{}",
     "|": r"\textbar{}",
     "§": r"\S{}",
+    "†": r"$\dagger$",
     "λ": r"$\lambda$",
     "δ": r"$\delta$",
     "Δ": r"$\Delta$",

@@ -8,7 +8,9 @@ Each ``metrics.json`` follows the suite's result convention (read by
 :func:`monosf.metrics.io.result_files.load_metrics`): a flat ``metrics`` dict (name -> number or null),
 the ``protocol`` card, ``frames``, ``provenance`` (whose ``environment`` is shown in the footnote) and
 optionally ``warnings``. A run's measured runtime goes in its ``metrics`` as ``runtime`` (seconds per
-frame, median).
+frame, median). A test-set run (ground truth withheld) records the server archive it wrote under
+``submission`` (``{"archive": "submission.zip", ...}``, relative to its folder); the tables show that
+instead of its figures.
 
 A run without a folder is simply not measured. A folder that names no row or run of the table is an
 error (a stale or misplaced result must not go unnoticed).
@@ -34,6 +36,7 @@ class MeasuredRun:
     provenance: dict = field(default_factory=dict)
     path: str = ""
     warnings: tuple[str, ...] = ()
+    submission: str | None = None  # the server archive of a test-set run (absolute path), if it wrote one
 
 
 Measured = dict[tuple[str, str], MeasuredRun]  # (row id, run name) -> result
@@ -47,7 +50,12 @@ def read_result(path: Path) -> MeasuredRun:
     provenance = document.get("provenance") if isinstance(document.get("provenance"), dict) else {}
     frames = tuple(str(f) for f in document.get("frames") or ())
     warnings = document.get("warnings") if isinstance(document.get("warnings"), list) else []
-    return MeasuredRun(metrics, protocol, frames, provenance, str(path), tuple(str(w) for w in warnings))
+    record = document.get("submission")
+    archive = record.get("archive") if isinstance(record, dict) else None
+    submission = str(Path(path).parent / archive) if isinstance(archive, str) and archive else None
+    return MeasuredRun(
+        metrics, protocol, frames, provenance, str(path), tuple(str(w) for w in warnings), submission
+    )
 
 
 def load_results(results_dir: str | Path, table: TableSpec) -> Measured:

@@ -17,8 +17,7 @@ import abc
 from dataclasses import dataclass, field
 
 import numpy as np
-
-TASKS = ("scene-flow", "depth", "flow")
+from monosf.metrics.io.kitti_layout import STEREO_BASELINE_M
 
 
 @dataclass(frozen=True)
@@ -31,7 +30,7 @@ class FramePair:
     intrinsics: np.ndarray | None = None  # 3 x 3 K of the left camera at this resolution; None = unknown
     right_t: np.ndarray | None = None  # right camera at t (stereo baselines only)
     right_t1: np.ndarray | None = None
-    baseline_m: float = 0.54
+    baseline_m: float = STEREO_BASELINE_M
 
     @property
     def size(self) -> tuple[int, int]:

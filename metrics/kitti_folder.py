@@ -28,8 +28,7 @@ from monosf.metrics.kitti.frame_data import (
 from monosf.metrics.kitti.gt_cache import GroundTruthCache
 from monosf.metrics.parallel.allocator import keep_freed_memory
 from monosf.metrics.parallel.worker_pool import WorkerPool
-
-PROTOCOLS = ("devkit", "selfmonosf")
+from monosf.metrics.protocols import SCENE_FLOW_PROTOCOLS
 
 PROTOCOL_CARDS = {
     "devkit": {
@@ -242,8 +241,8 @@ def score_folder(
         fork_workers: start workers by forking this process (saves ~0.3 s); only for a process that has
             run no multi-threaded native code yet (``monosf score`` itself), else a fork server is used.
     """
-    if protocol not in PROTOCOLS:
-        raise InputError(f"unknown protocol {protocol!r} (choose from {', '.join(PROTOCOLS)})")
+    if protocol not in SCENE_FLOW_PROTOCOLS:
+        raise InputError(f"unknown protocol {protocol!r} (choose from {', '.join(SCENE_FLOW_PROTOCOLS)})")
     if not isinstance(gt, GroundTruthFolder):
         gt = open_ground_truth(gt)
     if not isinstance(pred, PredictionSource):
@@ -252,6 +251,8 @@ def score_folder(
     if not frame_ids:
         raise InputError(f"{gt.root}: no frames selected")
     pred.check_complete(frame_ids)
+    if gt_cache:
+        GroundTruthCache(gt_cache).remove_stale_staging()  # what killed scoring runs left half-written
     job = _Job(gt, pred, protocol, str(gt_cache) if gt_cache else None, frame_hook)
     results = []
     if workers <= 1 or len(frame_ids) == 1:

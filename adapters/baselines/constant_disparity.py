@@ -14,9 +14,10 @@ from pathlib import Path
 
 import numpy as np
 from monosf.adapters.base import Adapter, FramePair, Prediction
-from monosf.bench.results.provenance import digest_of_hashes, sha256_files
 from monosf.metrics.errors import InputError
 from monosf.metrics.io import kitti_png
+from monosf.metrics.io.hashing import digest_of_hashes, sha256_files
+from monosf.metrics.io.kitti_layout import FRAME_FILE_PATTERN, FRAME_GLOB, FRAME_SUFFIX
 
 
 def median_gt_disparity(gt_dir: str | os.PathLike) -> tuple[float, list[str], int, list[Path]]:
@@ -24,9 +25,9 @@ def median_gt_disparity(gt_dir: str | os.PathLike) -> tuple[float, list[str], in
     folder = Path(gt_dir) / "disp_occ_0"
     if not folder.is_dir():
         raise InputError(f"{folder}: folder not found (fit_gt needs a KITTI folder with disp_occ_0/)")
-    files = sorted(folder.glob("*_10.png"))
+    files = sorted(folder.glob(FRAME_GLOB))
     if not files:
-        raise InputError(f"{folder}: no <id>_10.png disparity maps")
+        raise InputError(f"{folder}: no {FRAME_FILE_PATTERN} disparity maps")
     values = []
     for path in files:
         disparity, valid = kitti_png.read_disparity(path)
@@ -34,7 +35,7 @@ def median_gt_disparity(gt_dir: str | os.PathLike) -> tuple[float, list[str], in
     pooled = np.concatenate(values)
     if pooled.size == 0:
         raise InputError(f"{folder}: no valid ground-truth pixel in {len(files)} maps")
-    frames = [path.name[: -len("_10.png")] for path in files]
+    frames = [path.name[: -len(FRAME_SUFFIX)] for path in files]
     return float(np.median(pooled)), frames, int(pooled.size), files
 
 

@@ -19,7 +19,6 @@ The caller loads the returned bytes, so what is unpickled is exactly what was ch
 
 from __future__ import annotations
 
-import hashlib
 import io
 import os
 import zipfile
@@ -29,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from monosf.metrics.errors import InputError
+from monosf.metrics.io.hashing import sha256_bytes
 
 ZIP_MAGIC = b"PK\x03\x04"
 
@@ -90,7 +90,7 @@ def read_verified(
         data = path.read_bytes()
     except OSError as error:
         raise InputError(f"{path}: cannot read checkpoint ({error.strerror or error})") from None
-    sha256 = hashlib.sha256(data).hexdigest()
+    sha256 = sha256_bytes(data)
     checks = []
     if known is None:
         from monosf.adapters.registry import checkpoint_records

@@ -11,26 +11,34 @@ Self-Mono-SF's ``KITTI_Eigen_Test`` loader does); K is ``P_rect_02`` of ``<date>
 from __future__ import annotations
 
 import os
-import re
 from pathlib import Path
 
 import numpy as np
 from monosf.adapters.base import FramePair
 from monosf.metrics.errors import InputError
 from monosf.metrics.io import calib, image_io
+from monosf.metrics.io.kitti_layout import (
+    FRAME_FILE_PATTERN,
+    LEFT_IMAGES,
+    RIGHT_IMAGES,
+    calib_file,
+    frame_file,
+    frame_id_of,
+    next_frame_file,
+)
 from monosf.metrics.io.kitti_raw import RawFrame, date_calib_path
-
-_FRAME = re.compile(r"^(\d+)_10\.png$")
 
 
 def list_frames(data_dir: str | os.PathLike) -> list[str]:
     """Frame ids with an ``image_2/<id>_10.png``, sorted."""
-    images = Path(data_dir) / "image_2"
+    images = Path(data_dir) / LEFT_IMAGES
     if not images.is_dir():
-        raise InputError(f"{images}: folder not found (expected a KITTI folder with image_2/<id>_10.png)")
-    ids = sorted(m.group(1) for name in os.listdir(images) if (m := _FRAME.match(name)))
+        raise InputError(
+            f"{images}: folder not found (expected a KITTI folder with {LEFT_IMAGES}/{FRAME_FILE_PATTERN})"
+        )
+    ids = sorted(frame_id for name in os.listdir(images) if (frame_id := frame_id_of(name)) is not None)
     if not ids:
-        raise InputError(f"{images}: no <id>_10.png images")
+        raise InputError(f"{images}: no {FRAME_FILE_PATTERN} images")
     return ids
 
 
@@ -42,18 +50,18 @@ def read_rgb(path: str | os.PathLike) -> np.ndarray:
 def load_pair(data_dir: str | os.PathLike, frame_id: str, right: bool = False) -> FramePair:
     """The frame pair ``frame_id`` (and the right images when ``right``)."""
     root = Path(data_dir)
-    left_t = read_rgb(root / "image_2" / f"{frame_id}_10.png")
-    left_t1 = read_rgb(root / "image_2" / f"{frame_id}_11.png")
+    left_t = read_rgb(root / LEFT_IMAGES / frame_file(frame_id))
+    left_t1 = read_rgb(root / LEFT_IMAGES / next_frame_file(frame_id))
     if left_t.shape != left_t1.shape:
         raise InputError(
-            f"{root / 'image_2' / f'{frame_id}_11.png'}: size {left_t1.shape[:2]} differs from frame t"
+            f"{root / LEFT_IMAGES / next_frame_file(frame_id)}: size {left_t1.shape[:2]} differs from frame t"
         )
-    calib_file = root / "calib_cam_to_cam" / f"{frame_id}.txt"
-    k = calib.intrinsics(calib_file) if calib_file.is_file() else None
+    calibration = root / calib_file(frame_id)
+    k = calib.intrinsics(calibration) if calibration.is_file() else None
     right_t = right_t1 = None
     if right:
-        right_t = read_rgb(root / "image_3" / f"{frame_id}_10.png")
-        right_t1 = read_rgb(root / "image_3" / f"{frame_id}_11.png")
+        right_t = read_rgb(root / RIGHT_IMAGES / frame_file(frame_id))
+        right_t1 = read_rgb(root / RIGHT_IMAGES / next_frame_file(frame_id))
     return FramePair(frame_id, left_t, left_t1, k, right_t, right_t1)
 
 

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 from monosf.adapters.base import Prediction
 from monosf.metrics.io import kitti_png
+from monosf.metrics.io.kitti_layout import frame_file, prediction_npz
 
 FORMATS = ("kitti-png", "npz")
 
@@ -33,15 +34,15 @@ def write_prediction(
         for name in ("disp_0", "disp_1"):
             value = getattr(prediction, name)
             if value is not None:
-                rel = Path(name) / f"{frame_id}_10.png"
+                rel = Path(name) / frame_file(frame_id)
                 kitti_png.write_disparity(out_dir / rel, value, name=str(shown / rel))
                 written.append(out_dir / rel)
         if prediction.flow is not None:
-            rel = Path("flow") / f"{frame_id}_10.png"
+            rel = Path("flow") / frame_file(frame_id)
             kitti_png.write_flow(out_dir / rel, prediction.flow, name=str(shown / rel))
             written.append(out_dir / rel)
     elif fmt == "npz":
-        path = out_dir / f"{frame_id}_10.npz"
+        path = out_dir / prediction_npz(frame_id)
         path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {k: np.asarray(v, dtype=np.float32) for k, v in prediction.arrays().items()}
         np.savez(path, **arrays)
@@ -56,12 +57,12 @@ def read_prediction_folder(pred_dir: str | os.PathLike, frame_id: str) -> Predic
     root = Path(pred_dir)
     prediction = Prediction()
     for name in ("disp_0", "disp_1"):
-        path = root / name / f"{frame_id}_10.png"
+        path = root / name / frame_file(frame_id)
         if path.is_file():
             disp, valid = kitti_png.read_disparity(path)
             disp[~valid] = np.nan
             setattr(prediction, name, disp)
-    path = root / "flow" / f"{frame_id}_10.png"
+    path = root / "flow" / frame_file(frame_id)
     if path.is_file():
         flow, valid = kitti_png.read_flow(path)
         flow[~valid] = np.nan

@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections import defaultdict
 
 from monosf.adapters.registry import AdapterSpec
-from monosf.adapters.reported.published import PublishedValue, load_published, method_slug
+from monosf.adapters.reported.published import OURS, PublishedValue, load_published, method_slug
 
 PREFIX = "reported:"
 _SCENE_FLOW_METRICS = {"D2-all", "SF-all"}
@@ -44,7 +44,7 @@ def build_specs(values: tuple[PublishedValue, ...] | list[PublishedValue]) -> li
     for slug, group in sorted(by_slug.items()):
         first = group[0]
         tables = list(dict.fromkeys(value.table for value in group))
-        cite = "Hur & Roth 2020" if first.source == "ours" else first.source
+        cite = "Hur & Roth 2020" if first.source == OURS else first.source
         specs.append(
             AdapterSpec(
                 name=PREFIX + slug,

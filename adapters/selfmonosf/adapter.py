@@ -132,7 +132,7 @@ class SelfMonoSFAdapter(Adapter):
     def _onnx_pass(self, onnx_model: str | os.PathLike | None):
         from monosf.adapters.selfmonosf.onnx_backend import OnnxPass
         from monosf.adapters.selfmonosf.onnx_export import export_onnx
-        from monosf.bench.results.provenance import sha256_file
+        from monosf.metrics.io.hashing import sha256_file
 
         if onnx_model is None:  # export this checkpoint now; the session keeps the graph in memory
             with tempfile.TemporaryDirectory(prefix="selfmonosf-onnx-") as tmp:

@@ -51,7 +51,13 @@ SWAP = (2, 3, 0, 1)
 
 
 def bf16_supported() -> bool:
-    """Whether oneDNN runs bf16 convolutions natively here (AVX512-BF16 or AMX-BF16)."""
+    """Whether torch's oneDNN runs bf16 convolutions on this CPU: what ``precision="bf16"`` needs.
+
+    torch's own probe decides (AVX512-BW/VL/DQ or newer x86, with native bf16 instructions on AVX512-BF16 /
+    AMX-BF16; bf16-capable ARM); where this torch has no probe or it fails, False, since the CPU's ISA flags
+    alone cannot tell whether this torch build has the kernels. Recorded in every timing's provenance
+    (``torch.mkldnn_bf16_supported``).
+    """
     probe = getattr(torch.ops.mkldnn, "_is_mkldnn_bf16_supported", None)
     try:
         return bool(probe()) if probe is not None else False

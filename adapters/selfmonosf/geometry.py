@@ -14,8 +14,8 @@ adjugate formula, because ``torch.inverse`` has no ONNX export.
 from __future__ import annotations
 
 import torch
+from monosf.metrics.io.kitti_layout import STEREO_BASELINE_M
 
-BASELINE_M = 0.54
 DEPTH_MIN_M = 1e-3
 DEPTH_MAX_M = 80.0
 
@@ -77,13 +77,13 @@ def flip_intrinsics(k: torch.Tensor, width: int) -> torch.Tensor:
 
 def disparity_to_depth(disp_px: torch.Tensor, fx: torch.Tensor) -> torch.Tensor:
     """Depth (m) = clamp(fx * 0.54 / (disp_px + 1e-8), 1e-3, 80) for B x 1 x H x W disparity and B focal lengths."""
-    depth = fx.view(-1, 1, 1, 1) * BASELINE_M / (disp_px + 1e-8)
+    depth = fx.view(-1, 1, 1, 1) * STEREO_BASELINE_M / (disp_px + 1e-8)
     return torch.clamp(depth, DEPTH_MIN_M, DEPTH_MAX_M)
 
 
 def depth_to_disparity(depth: torch.Tensor, fx: torch.Tensor) -> torch.Tensor:
     """Disparity (px) = fx * 0.54 / depth, without any clamp (the official D2 conversion)."""
-    return fx.view(-1, 1, 1, 1) * BASELINE_M / depth
+    return fx.view(-1, 1, 1, 1) * STEREO_BASELINE_M / depth
 
 
 def pixel_grid(batch: int, height: int, width: int, like: torch.Tensor) -> torch.Tensor:

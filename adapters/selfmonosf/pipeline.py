@@ -26,6 +26,7 @@ import numpy as np
 import torch
 from monosf.adapters.selfmonosf import geometry
 from monosf.adapters.selfmonosf.network import resize_as
+from monosf.metrics.io.kitti_layout import STEREO_BASELINE_M
 
 NETWORK_HEIGHT = 256
 NETWORK_WIDTH = 832
@@ -92,7 +93,7 @@ def disparity_outputs(
     disp = resize_as(disp_pp, height, width) * width
     positive = (disp > 0).to(disp.dtype)
     depth = torch.clamp(
-        k[:, 0, 0].view(-1, 1, 1, 1) * geometry.BASELINE_M / (disp + (1.0 - positive)), 1e-3, 80.0
+        k[:, 0, 0].view(-1, 1, 1, 1) * STEREO_BASELINE_M / (disp + (1.0 - positive)), 1e-3, 80.0
     )
     return {"out_disp_l_pp": disp, "out_depth_l_pp": depth}
 

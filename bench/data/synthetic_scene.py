@@ -46,12 +46,20 @@ from monosf.bench.results.atomic import atomic_output_dir
 from monosf.bench.results.output_paths import claim_output_dir
 from monosf.metrics.errors import InputError
 from monosf.metrics.io import kitti_png
+from monosf.metrics.io.kitti_layout import (
+    CALIB_FOLDER,
+    LEFT_IMAGES,
+    RIGHT_IMAGES,
+    STEREO_BASELINE_M,
+    calib_file,
+    frame_file,
+    next_frame_file,
+)
 
 KITTI_FX = 721.5377
 KITTI_FY = 721.5377
 KITTI_CX = 609.5593
 KITTI_CY = 172.854
-KITTI_BASELINE_M = 0.54
 FULL_HEIGHT, FULL_WIDTH = 375, 1242
 DEFAULT_HEIGHT, DEFAULT_WIDTH = FULL_HEIGHT // 3, FULL_WIDTH // 3  # 125 x 414
 
@@ -129,7 +137,7 @@ class Scene:
     texture_seed: int
     ground_albedo: tuple[float, float, float] = (0.62, 0.58, 0.52)
     ground_height: float = CAMERA_HEIGHT_M
-    baseline_m: float = KITTI_BASELINE_M
+    baseline_m: float = STEREO_BASELINE_M
 
     def camera(self, time: int, right: bool = False) -> Pose:
         """Pose of the left (or right: ``baseline_m`` along the camera's x axis) camera at t (0) or t+1 (1)."""
@@ -461,14 +469,14 @@ def write_frame(
     """Images, GT maps and calibration of one frame pair under ``out`` (a staging folder that becomes
     ``shown_as``: the folder that warnings name)."""
     k = intrinsics_for_size(height, width)
-    for folder, right in (("image_2", False), ("image_3", True)):
-        for suffix, time in (("10", 0), ("11", 1)):
+    for folder, right in ((LEFT_IMAGES, False), (RIGHT_IMAGES, True)):
+        for file_name, time in ((frame_file, 0), (next_frame_file, 1)):
             _write_rgb(
-                out / folder / f"{frame_id}_{suffix}.png",
+                out / folder / file_name(frame_id),
                 render_image(scene, time, right, k, height, width, supersample),
             )
     gt = ground_truth(scene, k, height, width)
-    name = f"{frame_id}_10.png"
+    name = frame_file(frame_id)
     shown = shown_as if shown_as is not None else out
     for folder, disparity, valid in (
         ("disp_occ_0", gt.disp_0, gt.occ),
@@ -480,8 +488,8 @@ def write_frame(
     for folder, valid in (("flow_occ", gt.occ), ("flow_noc", gt.noc_flow)):
         kitti_png.write_flow(out / folder / name, gt.flow, valid, name=str(shown / folder / name))
     kitti_png.write_obj_map(out / "obj_map" / name, gt.obj_map)
-    (out / "calib_cam_to_cam").mkdir(parents=True, exist_ok=True)
-    (out / "calib_cam_to_cam" / f"{frame_id}.txt").write_text(calib_text(k, height, width, scene.baseline_m))
+    (out / CALIB_FOLDER).mkdir(parents=True, exist_ok=True)
+    (out / calib_file(frame_id)).write_text(calib_text(k, height, width, scene.baseline_m))
 
 
 def make_scene_flow_dataset(

@@ -142,7 +142,7 @@ def time_convolution(
 ) -> float:
     """Median seconds of one execution of ``shape`` as a plain eager fp32 NCHW ``nn.Conv2d`` (batch 1).
 
-    Uses the thread count already set on torch (see :func:`monosf.bench.perf.timing.pin_compute_threads`).
+    Uses the thread count already set on torch (see :func:`monosf.bench.perf.threads.pin_threads`).
     """
     import torch
 

@@ -83,13 +83,6 @@ class HostLoad:
         self.foreign_share = min(1.0, foreign / (window * len(self.cpus)))
 
 
-def foreign_share_now(seconds: float = 0.5) -> float | None:
-    """Other processes' share of our CPUs over the next ``seconds`` (sleeping meanwhile)."""
-    with HostLoad() as load:
-        time.sleep(seconds)
-    return load.foreign_share
-
-
 def should_retake(share: float | None, max_foreign: float | None, deadline: float) -> bool:
     """Whether a sample taken while other processes used ``share`` of our cores must be taken again: only
     with a ``max_foreign`` limit, a known share above it, and time left before ``deadline`` (monotonic)."""

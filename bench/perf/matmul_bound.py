@@ -56,7 +56,7 @@ def matmul_bound(
     """A callable that runs one :func:`square_product` and returns the seconds ``total_gflop`` take at the rate
     it achieved, ``elapsed * total_gflop * 1e9 / matmul_flops(size)`` with ``elapsed`` read from ``timer``.
 
-    Uses the thread count already set on torch (see :func:`monosf.bench.perf.timing.pin_compute_threads`).
+    Uses the thread count already set on torch (see :func:`monosf.bench.perf.threads.pin_threads`).
     """
     scale = _scale(total_gflop, size)
     product = square_product(size)

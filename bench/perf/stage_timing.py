@@ -63,10 +63,6 @@ class StageTimer:
         self._handles.clear()
         self._stack.clear()
 
-    def reset(self) -> None:
-        self.seconds.clear()
-        self.calls.clear()
-
 
 def time_stages(
     forward: Callable[[], object],

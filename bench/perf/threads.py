@@ -6,11 +6,21 @@ import os
 import sys
 
 
-def pin_threads(threads: int) -> dict:
+def pin_threads(threads: int, *, torch_pools: bool = False) -> dict:
     """Limit every thread pool we use to ``threads`` and bind the process to that many CPUs.
 
-    Environment variables only take effect in libraries not yet loaded, so call this early.
-    Returns what was set, for provenance.
+    Sets the OpenMP/MKL/OpenBLAS/numexpr environment variables (they only take effect in libraries not yet
+    loaded, so call this early), the CPU affinity, and torch's intra-op pool when torch is loaded.
+    onnxruntime sessions take the count themselves (:class:`monosf.adapters.selfmonosf.onnx_backend.OnnxPass`).
+
+    Args:
+        threads: number of compute threads (and CPUs), >= 1.
+        torch_pools: for timings: also import torch, set its inter-op pool to one thread and report both
+            pool sizes (``torch_num_threads``, ``torch_interop_threads``). The inter-op pool can only be set
+            before torch starts parallel work; if it is too late, it keeps its size and that is reported.
+
+    Returns:
+        What was set, for provenance: ``threads``, ``cpu_affinity`` (and the torch pool sizes).
     """
     if threads < 1:
         raise ValueError("threads must be >= 1")
@@ -22,8 +32,16 @@ def pin_threads(threads: int) -> dict:
         if len(cpus) > threads:
             os.sched_setaffinity(0, cpus[:threads])
         affinity = sorted(os.sched_getaffinity(0))
-    if "torch" in sys.modules:
+    if torch_pools or "torch" in sys.modules:
         import torch
 
         torch.set_num_threads(threads)
-    return {"threads": threads, "cpu_affinity": affinity}
+    info = {"threads": threads, "cpu_affinity": affinity}
+    if torch_pools:
+        try:
+            torch.set_num_interop_threads(1)
+        except RuntimeError:
+            pass
+        info["torch_num_threads"] = torch.get_num_threads()
+        info["torch_interop_threads"] = torch.get_num_interop_threads()
+    return info

@@ -1,5 +1,7 @@
-"""Timing harness for CPU inference: pinned threads, warm-up, repeated runs, robust statistics,
-peak memory and a fingerprint of the machine and libraries that produced the figures.
+"""Timing harness for CPU inference: warm-up, repeated runs, robust statistics and peak memory.
+
+Threads are pinned by :func:`monosf.bench.perf.threads.pin_threads`; the machine and libraries behind the
+figures are recorded by :func:`monosf.bench.results.provenance.environment` with ``runtime=True``.
 
 Statistics: the median of the timed runs, and the inter-quartile range IQR = Q3 - Q1 with the
 quartiles by linear interpolation between order statistics (numpy's default ``percentile``).
@@ -13,7 +15,6 @@ process lifetime, and says so in ``method``.
 
 from __future__ import annotations
 
-import os
 import resource
 import sys
 import time
@@ -23,20 +24,6 @@ from pathlib import Path
 
 import numpy as np
 from monosf.bench.perf.host_load import HostLoad, should_retake
-from monosf.bench.perf.threads import pin_threads
-from monosf.bench.results.provenance import cpu_flags, environment
-
-CPU_FLAGS_OF_INTEREST = (
-    "avx2",
-    "fma",
-    "avx512f",
-    "avx512_vnni",
-    "avx512_bf16",
-    "avx512_fp16",
-    "amx_tile",
-    "amx_bf16",
-    "amx_int8",
-)
 
 
 @dataclass(frozen=True)
@@ -133,37 +120,6 @@ def time_function(
     return replace(stats, rejected=rejected, foreign_share_max=max(known) if known else None)
 
 
-def pin_compute_threads(threads: int) -> dict:
-    """Pin OpenMP/MKL (environment), torch's intra-op pool, its inter-op pool (to 1) and the CPU affinity.
-
-    ``torch.set_num_interop_threads`` may only be called before torch starts parallel work; if it is too
-    late the inter-op setting is reported as ``None``. onnxruntime sessions take the count through
-    :func:`onnx_session_options`.
-    """
-    info = pin_threads(threads)
-    import torch
-
-    torch.set_num_threads(threads)
-    try:
-        torch.set_num_interop_threads(1)
-    except RuntimeError:
-        pass
-    info["torch_num_threads"] = torch.get_num_threads()
-    info["torch_interop_threads"] = torch.get_num_interop_threads()
-    return info
-
-
-def onnx_session_options(threads: int):
-    """onnxruntime SessionOptions with ``intra_op_num_threads = threads`` and one inter-op thread."""
-    import onnxruntime
-
-    options = onnxruntime.SessionOptions()
-    options.intra_op_num_threads = threads
-    options.inter_op_num_threads = 1
-    options.execution_mode = onnxruntime.ExecutionMode.ORT_SEQUENTIAL
-    return options
-
-
 _STATUS = Path("/proc/self/status")
 _CLEAR_REFS = Path("/proc/self/clear_refs")
 
@@ -204,46 +160,3 @@ def measure_peak_rss(fn: Callable[[], object]) -> dict:
         "peak_rss_bytes": _ru_maxrss_bytes(),
         "method": "getrusage ru_maxrss (peak over the process lifetime)",
     }
-
-
-def torch_fingerprint() -> dict:
-    """torch's version, thread counts and CPU back-ends (MKL, oneDNN, its bf16 support, ISA level)."""
-    import torch
-
-    info = {
-        "version": torch.__version__,
-        "num_threads": torch.get_num_threads(),
-        "num_interop_threads": torch.get_num_interop_threads(),
-        "mkl_available": torch.backends.mkl.is_available(),
-        "mkldnn_available": torch.backends.mkldnn.is_available(),
-        "mkldnn_enabled": bool(torch.backends.mkldnn.enabled),
-        "cpu_capability": torch.backends.cpu.get_cpu_capability(),
-        "mkldnn_bf16_supported": mkldnn_bf16_supported(),
-    }
-    return info
-
-
-def mkldnn_bf16_supported() -> bool:
-    """Whether oneDNN can run bf16 convolutions natively on this CPU (AVX512-BF16 or AMX-BF16)."""
-    import torch
-
-    probe = getattr(torch.ops.mkldnn, "_is_mkldnn_bf16_supported", None)
-    if probe is not None:
-        try:
-            return bool(probe())
-        except RuntimeError:
-            pass
-    return "avx512_bf16" in cpu_flags(("avx512_bf16",)) or "amx_bf16" in cpu_flags(("amx_bf16",))
-
-
-def environment_fingerprint() -> dict:
-    """The provenance environment plus CPU ISA flags, torch's back-ends and the relevant library versions."""
-    env = environment(("numpy", "torch", "onnxruntime", "onnx", "opencv-python-headless"))
-    env["cpu_flags"] = cpu_flags(CPU_FLAGS_OF_INTEREST)
-    env["cpu_affinity"] = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
-    env["torch"] = torch_fingerprint()
-    env["threading_env"] = {
-        var: os.environ.get(var) for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
-    }
-    env["load_average_1m"] = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
-    return env

@@ -21,10 +21,12 @@ from pathlib import Path
 from monosf.bench.progress import progress
 from monosf.bench.results.atomic import atomic_output_dir, atomic_write_bytes
 from monosf.bench.results.output_paths import OutputClaim, claim_output_dir, claim_output_file
-from monosf.bench.results.provenance import digest_of_hashes, environment, sha256_file
-from monosf.metrics.depth.protocols import METRIC_NAMES, DepthProtocol, get_protocol
+from monosf.bench.results.provenance import environment
+from monosf.metrics.depth.measures import METRIC_NAMES
+from monosf.metrics.depth.protocols import DepthProtocol, get_protocol
 from monosf.metrics.depth.scoring import DepthResult
 from monosf.metrics.errors import InputError
+from monosf.metrics.io.hashing import digest_of_hashes, sha256_file
 
 SCHEMA = "monosf-bench/depth/1"
 

@@ -13,7 +13,7 @@ import os
 from pathlib import Path
 
 from monosf.bench.results.output_paths import OutputClaim, legacy_layout
-from monosf.metrics.depth.protocols import METRIC_NAMES, mean_errors
+from monosf.metrics.depth.measures import METRIC_NAMES, mean_errors
 from monosf.metrics.depth.scoring import scale_ratio_summary
 from monosf.metrics.errors import InputError
 

@@ -1,42 +1,21 @@
-"""Where a result came from: package version, source commit, library versions, machine, input hashes."""
+"""Where a result came from: package version, source commit, library versions, machine.
+
+:func:`environment` is the one fingerprint of the software and machine behind a result: every result
+document (``metrics.json``, ``prediction_info.json``) holds it, and timings (``monosf bench``, the benchmark
+scripts) hold it with ``runtime=True``, which adds what speed depends on (ISA flags, CPU affinity, torch's
+threads and back-ends, thread variables, load). Input hashes come from :mod:`monosf.metrics.io.hashing`.
+"""
 
 from __future__ import annotations
 
-import hashlib
 import os
 import platform
 import subprocess
 import sys
-from collections.abc import Iterable
 from importlib import metadata
 from pathlib import Path
 
 from monosf.bench import __version__
-
-
-def sha256_file(path: str | os.PathLike, chunk: int = 1 << 20) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        while block := handle.read(chunk):
-            digest.update(block)
-    return digest.hexdigest()
-
-
-def sha256_files(paths: Iterable[str | os.PathLike], root: str | os.PathLike | None = None) -> dict[str, str]:
-    """sha256 of every file, keyed by its path relative to ``root`` (or as given)."""
-    out = {}
-    for path in paths:
-        key = os.path.relpath(path, root) if root is not None else str(path)
-        out[key] = sha256_file(path)
-    return dict(sorted(out.items()))
-
-
-def digest_of_hashes(hashes: dict[str, str]) -> str:
-    """One sha256 standing for a whole set of files (their names and contents)."""
-    digest = hashlib.sha256()
-    for name, value in sorted(hashes.items()):
-        digest.update(f"{name}\0{value}\n".encode())
-    return digest.hexdigest()
 
 
 def _git_commit() -> str | None:
@@ -68,9 +47,26 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
-def cpu_flags(
-    wanted: tuple[str, ...] = ("avx2", "fma", "avx512f", "avx512_bf16", "amx_bf16", "amx_tile"),
-) -> list[str]:
+# What a result records by default, and what a timing records (``runtime=True``).
+PACKAGES = ("numpy", "opencv-python-headless")
+RUNTIME_PACKAGES = ("numpy", "torch", "onnxruntime", "onnx", "opencv-python-headless")
+CPU_FLAGS = ("avx2", "fma", "avx512f", "avx512_bf16", "amx_bf16", "amx_tile")
+RUNTIME_CPU_FLAGS = (
+    "avx2",
+    "fma",
+    "avx512f",
+    "avx512_vnni",
+    "avx512_bf16",
+    "avx512_fp16",
+    "amx_tile",
+    "amx_bf16",
+    "amx_int8",
+)
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+
+
+def cpu_flags(wanted: tuple[str, ...] = CPU_FLAGS) -> list[str]:
+    """Which of the ``wanted`` ISA flags ``/proc/cpuinfo`` lists (in ``wanted`` order; [] off Linux)."""
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.startswith("flags"):
@@ -88,15 +84,53 @@ def _version(package: str) -> str | None:
         return None
 
 
-def environment(packages: tuple[str, ...] = ("numpy", "opencv-python-headless")) -> dict:
-    """A fingerprint of the software and machine that produced a result."""
+def load_average_1m() -> float | None:
+    """The 1-minute load average (None where the OS does not tell)."""
+    return os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+
+
+def torch_fingerprint() -> dict:
+    """torch's version, thread counts and CPU back-ends (MKL, oneDNN, its bf16 support, ISA level)."""
+    import torch
+    from monosf.adapters.selfmonosf.fast_forward import bf16_supported
+
     return {
+        "version": torch.__version__,
+        "num_threads": torch.get_num_threads(),
+        "num_interop_threads": torch.get_num_interop_threads(),
+        "mkl_available": torch.backends.mkl.is_available(),
+        "mkldnn_available": torch.backends.mkldnn.is_available(),
+        "mkldnn_enabled": bool(torch.backends.mkldnn.enabled),
+        "cpu_capability": torch.backends.cpu.get_cpu_capability(),
+        "mkldnn_bf16_supported": bf16_supported(),
+    }
+
+
+def environment(packages: tuple[str, ...] | None = None, *, runtime: bool = False) -> dict:
+    """A fingerprint of the software and machine that produced a result.
+
+    Args:
+        packages: distributions whose versions are recorded (default :data:`PACKAGES`, or
+            :data:`RUNTIME_PACKAGES` with ``runtime``).
+        runtime: for timings: the ISA flags of :data:`RUNTIME_CPU_FLAGS` instead of :data:`CPU_FLAGS`, and
+            ``cpu_affinity``, ``torch`` (:func:`torch_fingerprint`, imports torch), ``threading_env`` and
+            ``load_average_1m``.
+    """
+    if packages is None:
+        packages = RUNTIME_PACKAGES if runtime else PACKAGES
+    env = {
         "monosf_bench": __version__,
         "git_commit": _git_commit(),
         "python": sys.version.split()[0],
         "platform": platform.platform(),
         "cpu": cpu_model(),
-        "cpu_flags": cpu_flags(),
+        "cpu_flags": cpu_flags(RUNTIME_CPU_FLAGS if runtime else CPU_FLAGS),
         "cpu_count": os.cpu_count(),
         "packages": {name: _version(name) for name in packages},
     }
+    if runtime:
+        env["cpu_affinity"] = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
+        env["torch"] = torch_fingerprint()
+        env["threading_env"] = {var: os.environ.get(var) for var in THREAD_VARIABLES}
+        env["load_average_1m"] = load_average_1m()
+    return env

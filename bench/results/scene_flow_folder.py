@@ -27,9 +27,16 @@ from pathlib import Path
 import numpy as np
 from monosf.bench.results.atomic import atomic_output_dir
 from monosf.bench.results.output_paths import OutputClaim, check_cache_dir, claim_output_dir, legacy_layout
-from monosf.bench.results.provenance import digest_of_hashes, environment
+from monosf.bench.results.provenance import environment
 from monosf.metrics.errors import InputError
-from monosf.metrics.io.kitti_layout import GroundTruthFolder, PredictionSource, open_ground_truth
+from monosf.metrics.io.hashing import digest_of_hashes
+from monosf.metrics.io.kitti_layout import (
+    GroundTruthFolder,
+    PredictionSource,
+    frame_file,
+    frame_stem,
+    open_ground_truth,
+)
 from monosf.metrics.kitti import devkit_files, scene_flow
 from monosf.metrics.kitti_folder import PROTOCOL_CARDS, FolderScore, score_folder
 from monosf.reports.tables import kitti_summary
@@ -76,7 +83,9 @@ def write_score(staging: Path, score: FolderScore, sources: dict[str, str]) -> d
             errors_dir = devkit_dir / f"errors_{name}"
             errors_dir.mkdir(exist_ok=True)
             for frame_id, frame_counts in zip(score.frame_ids, counts, strict=True):
-                (errors_dir / f"{frame_id}_10.txt").write_text(devkit_files.error_file_text(frame_counts))
+                (errors_dir / f"{frame_stem(frame_id)}.txt").write_text(
+                    devkit_files.error_file_text(frame_counts)
+                )
     (staging / "metrics.json").write_text(json.dumps(document, indent=1) + "\n")
     rows = score.per_frame_rows()
     with open(staging / "per_frame.csv", "w", newline="") as handle:
@@ -143,7 +152,7 @@ class ErrorMapWriter:
             shape = (height, width) if channels == 1 else (height, width, channels)
             return values.reshape(shape), valid.reshape(height, width)
 
-        name = f"{frame_id}_10.png"
+        name = frame_file(frame_id)
         for folder, noc, occ in (
             ("disp_0", "disp_noc_0", "disp_occ_0"),
             ("disp_1", "disp_noc_1", "disp_occ_1"),

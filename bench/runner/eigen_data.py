@@ -22,8 +22,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from monosf.bench import __version__
-from monosf.bench.results.provenance import digest_of_hashes, sha256_file
 from monosf.metrics.errors import InputError
+from monosf.metrics.io.hashing import digest_of_hashes, sha256_file
 from monosf.metrics.io.kitti_raw import RawFrame
 
 NAME = "kitti-eigen-test"

@@ -29,7 +29,6 @@ With ``shard=(i, n)`` only block i of n of the frames is evaluated and results g
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import shutil
@@ -50,17 +49,25 @@ from monosf.bench.results.output_paths import (
     open_store,
     read_marker,
 )
-from monosf.bench.results.provenance import digest_of_hashes, sha256_file
 from monosf.bench.runner import eigen_data
 from monosf.bench.runner.eigen_data import EigenTestData
-from monosf.metrics.depth.protocols import get_protocol
+from monosf.metrics.depth.protocols import VELODYNE_PROTOCOLS, get_protocol
 from monosf.metrics.errors import InputError
 from monosf.metrics.frame_selection import shard_frames
+from monosf.metrics.io.hashing import digest_of_hashes, digest_of_json, sha256_file
+from monosf.metrics.io.kitti_layout import (
+    LEFT_IMAGES,
+    RIGHT_IMAGES,
+    calib_file,
+    frame_file,
+    frame_stem,
+    next_frame_file,
+    prediction_npz,
+)
 from monosf.metrics.io.staging import make_staging_dir, remove_stale
+from monosf.metrics.protocols import CATALOGUE, SCENE_FLOW_PROTOCOLS
 
 PRODUCER = "monosf run"
-SCENE_FLOW_PROTOCOLS = ("devkit", "selfmonosf")
-DEPTH_PROTOCOLS = ("kitti-2015", "eigen-selfmonosf", "eigen")
 CACHE_FORMAT = "1"
 
 # Where a dataset may sit under --data-root (first match wins), for the datasets the runner can score.
@@ -140,19 +147,16 @@ def resolve_checkpoint(run: Run, config: RunnerConfig) -> tuple[Path | None, str
     return path, ""
 
 
-def _digest(payload: dict) -> str:
-    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
-
-
 def _frame_input_digest(data: Path, frame_id: str) -> str:
     """sha256 standing for everything an adapter reads for one frame (images of both cameras, calibration)."""
     files = {}
     for rel in (
-        f"image_2/{frame_id}_10.png",
-        f"image_2/{frame_id}_11.png",
-        f"image_3/{frame_id}_10.png",
-        f"image_3/{frame_id}_11.png",
-        f"calib_cam_to_cam/{frame_id}.txt",
+        *(
+            f"{images}/{name(frame_id)}"
+            for images in (LEFT_IMAGES, RIGHT_IMAGES)
+            for name in (frame_file, next_frame_file)
+        ),
+        calib_file(frame_id),
     ):
         if (data / rel).is_file():
             files[rel] = sha256_file(data / rel)
@@ -211,7 +215,7 @@ def _store_frame(entry: Path, frame_id: str, prediction) -> None:
     comes last: its presence marks the frame as complete."""
     from monosf.adapters.io.prediction_files import write_prediction
 
-    staging = make_staging_dir(entry, f"{frame_id}_10")
+    staging = make_staging_dir(entry, frame_stem(frame_id))
     try:
         files = write_prediction(staging, frame_id, prediction, "kitti-png", shown_as=entry)
         files += write_prediction(staging, frame_id, prediction, "npz", shown_as=entry)
@@ -290,10 +294,10 @@ class Runner:
                 data, data_why = resolve_dataset(run.data, self.config)
                 if not why_not and data_why:
                     why_not = data_why
-                if not why_not and run.protocol not in SCENE_FLOW_PROTOCOLS + DEPTH_PROTOCOLS:
+                if not why_not and run.protocol not in CATALOGUE:
                     why_not = f"protocol {run.protocol!r} has no scorer"
                 if not why_not and isinstance(data, EigenTestData):
-                    if run.protocol not in DEPTH_PROTOCOLS or run.protocol == "kitti-2015":
+                    if run.protocol not in VELODYNE_PROTOCOLS:  # its GT is velodyne depth of KITTI raw
                         why_not = f"protocol {run.protocol!r} does not score {eigen_data.NAME}"
                     else:
                         axis = get_protocol(run.protocol).gt_depth_axis
@@ -363,7 +367,7 @@ class Runner:
             checkpoint_sha = self._checkpoint_sha.get(checkpoint) or sha256_file(checkpoint)
         # One prediction entry per (adapter, options, weights, version); each frame in it is reused only
         # while the hash of its input files is unchanged, so frame subsets and shards share the entry.
-        prediction_key = _digest(
+        prediction_key = digest_of_json(
             {
                 "cache_format": CACHE_FORMAT,
                 "package": __version__,
@@ -378,7 +382,7 @@ class Runner:
         else:
             inputs = {frame_id: _frame_input_digest(data, frame_id) for frame_id in frames}
             gt_hashes = _gt_hashes(data, frames)
-        result_key = _digest(
+        result_key = digest_of_json(
             {
                 "prediction": prediction_key,
                 "inputs": inputs,
@@ -458,7 +462,7 @@ class Runner:
         todo = [
             f
             for f, digest in inputs.items()
-            if not (entry / f"{f}_10.npz").is_file() or done_inputs.get(f) != digest
+            if not (entry / prediction_npz(f)).is_file() or done_inputs.get(f) != digest
         ]
         if not todo:
             return entry
@@ -507,7 +511,7 @@ class Runner:
             return None
         with tempfile.TemporaryDirectory(prefix="monosf-depth-") as tmp:
             for frame_id in frames:  # exactly this run's frames, whatever else the cache holds
-                (Path(tmp) / f"{frame_id}_10.npz").symlink_to(predictions / f"{frame_id}_10.npz")
+                (Path(tmp) / prediction_npz(frame_id)).symlink_to(predictions / prediction_npz(frame_id))
             score_depth_folder(str(data), tmp, str(out), run.protocol, frames=frames)
         return None
 
@@ -523,7 +527,7 @@ class Runner:
             folder = Path(tmp) / "predictions"
             folder.mkdir()
             for frame_id in frames:
-                (folder / f"{frame_id}_10.npz").symlink_to(predictions / f"{frame_id}_10.npz")
+                (folder / prediction_npz(frame_id)).symlink_to(predictions / prediction_npz(frame_id))
             split, gt = eigen_data.write_subset(data, frames, Path(tmp))
             score_depth_folder(
                 str(gt), str(folder), str(out), run.protocol, split=str(split), calib=str(data.raw_root)

@@ -16,17 +16,28 @@ Every file read is hashed (sha256) for the result's provenance.
 
 from __future__ import annotations
 
-import hashlib
 import io
 import os
 from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
-from monosf.metrics.depth.protocols import DepthPrediction, DepthProtocol, gt_depth_from_disparity
+from monosf.metrics.depth.frame_scoring import DepthPrediction, gt_depth_from_disparity
+from monosf.metrics.depth.protocols import DepthProtocol
 from monosf.metrics.errors import ARCHIVE_ERRORS, InputError
 from monosf.metrics.io import calib, kitti_png
 from monosf.metrics.io.gt_depths_file import GtDepthsReader
+from monosf.metrics.io.hashing import sha256_bytes, sha256_file
+from monosf.metrics.io.kitti_layout import (
+    FRAME_FILE_PATTERN,
+    FRAME_GLOB,
+    FRAME_SUFFIX,
+    PREDICTION_NPZ_GLOB,
+    PREDICTION_NPZ_PATTERN,
+    calib_file,
+    frame_file,
+    prediction_npz,
+)
 from monosf.metrics.io.kitti_raw import RawFrame, date_calib_path
 
 PREDICTION_FORMATS = ("auto", "npy", "png", "npz")
@@ -34,19 +45,11 @@ PREDICTION_FORMATS = ("auto", "npy", "png", "npz")
 REAL_KINDS = "fiu"
 
 
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        while block := handle.read(1 << 20):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def _read_hashed(path: Path) -> tuple[bytes, str]:
     if not path.is_file():
         raise InputError(f"{path}: file not found")
     data = path.read_bytes()
-    return data, hashlib.sha256(data).hexdigest()
+    return data, sha256_bytes(data)
 
 
 def _load_npy(data: bytes, path: Path) -> np.ndarray:
@@ -84,7 +87,7 @@ class _Calibrations:
         key = (frame.date, frame.camera)
         if key not in self._cache:
             path = date_calib_path(self.root, frame.date)
-            self.hashes[f"calib/{path.relative_to(self.root)}"] = _sha256(path)
+            self.hashes[f"calib/{path.relative_to(self.root)}"] = sha256_file(path)
             self._cache[key] = calib.focal_length(path, frame.camera)
         return self._cache[key]
 
@@ -137,7 +140,7 @@ class NpzGroundTruth(GroundTruthSet):
                 f"{path}: its frames differ from the split's (first: {reader.frames[0]} vs {ids[0]})"
             )
         super().__init__(path, ids)
-        self.hashes[path.name] = _sha256(path)
+        self.hashes[path.name] = sha256_file(path)
         self.depth_axis = reader.depth_axis
         self._reader = reader
         self._fx = dict(zip(ids, reader.fx, strict=True)) if reader.fx is not None else None
@@ -191,9 +194,9 @@ class Kitti2015GroundTruth(GroundTruthSet):
         folder = path / disparity
         if not folder.is_dir():
             raise InputError(f"{folder}: folder not found (expected a KITTI 2015 training folder)")
-        ids = sorted(p.name[: -len("_10.png")] for p in folder.glob("*_10.png"))
+        ids = sorted(p.name[: -len(FRAME_SUFFIX)] for p in folder.glob(FRAME_GLOB))
         if not ids:
-            raise InputError(f"{folder}: no <id>_10.png disparity maps")
+            raise InputError(f"{folder}: no {FRAME_FILE_PATTERN} disparity maps")
         super().__init__(path, ids)
         self.disparity = disparity
         self.baseline = baseline
@@ -202,17 +205,17 @@ class Kitti2015GroundTruth(GroundTruthSet):
 
     def fx(self, frame_id: str) -> float:
         if frame_id not in self._fx:
-            file = self.path / "calib_cam_to_cam" / f"{frame_id}.txt"
+            file = self.path / calib_file(frame_id)
             if not file.is_file():
                 raise InputError(f"{file}: file not found (GT depth needs the frame's calibration)")
-            self.hashes[f"calib_cam_to_cam/{file.name}"] = _sha256(file)
+            self.hashes[calib_file(frame_id)] = sha256_file(file)
             self._fx[frame_id] = calib.focal_length(file, 2)
         return self._fx[frame_id]
 
     def depth(self, frame_id: str) -> np.ndarray:
-        file = self.path / self.disparity / f"{frame_id}_10.png"
+        file = self.path / self.disparity / frame_file(frame_id)
         disparity, valid = kitti_png.read_disparity(file)
-        self.hashes[f"{self.disparity}/{file.name}"] = _sha256(file)
+        self.hashes[f"{self.disparity}/{file.name}"] = sha256_file(file)
         return gt_depth_from_disparity(disparity, valid, self.fx(frame_id), self.baseline)
 
 
@@ -284,7 +287,7 @@ class PngDisparityPredictions(PredictionSet):
     kind = "disparity-png"
 
     def file(self, frame_id: str) -> Path | None:
-        for name in (f"{frame_id}.png", f"{frame_id}_10.png"):
+        for name in (f"{frame_id}.png", frame_file(frame_id)):
             file = self.path / "disp_0" / name
             if file.is_file():
                 return file
@@ -300,7 +303,7 @@ class NpzPredictions(PredictionSet):
     kind = "predict-npz"
 
     def file(self, frame_id: str) -> Path | None:
-        file = self.path / f"{frame_id}_10.npz"
+        file = self.path / prediction_npz(frame_id)
         return file if file.is_file() else None
 
     def load(self, frame_id: str) -> DepthPrediction:
@@ -339,12 +342,14 @@ def open_predictions(path: str | os.PathLike, fmt: str = "auto") -> PredictionSe
             for name, present in (
                 ("npy", any(path.glob("*.npy"))),
                 ("png", (path / "disp_0").is_dir()),
-                ("npz", any(path.glob("*_10.npz"))),
+                ("npz", any(path.glob(PREDICTION_NPZ_GLOB))),
             )
             if present
         ]
         if not found:
-            raise InputError(f"{path}: no predictions (<id>.npy, disp_0/<id>.png or <id>_10.npz)")
+            raise InputError(
+                f"{path}: no predictions (<id>.npy, disp_0/<id>.png or {PREDICTION_NPZ_PATTERN})"
+            )
         if len(found) > 1:
             raise InputError(
                 f"{path}: holds several prediction formats ({', '.join(found)}); choose one with --pred-format"

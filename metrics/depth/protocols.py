@@ -1,33 +1,23 @@
-"""Monocular depth errors and the named evaluation protocols (``eigen``, ``eigen-selfmonosf``, ``kitti-2015``).
+"""The named depth evaluation protocols (``eigen``, ``eigen-selfmonosf``, ``kitti-2015``) and their parameters.
 
-Per image, over the N evaluated pixels (gt, pred in metres, after masking, scaling and clamping):
-
-    abs_rel  = mean(|gt − pred| / gt)
-    sq_rel   = mean((gt − pred)² / gt)
-    rmse     = sqrt(mean((gt − pred)²))
-    rmse_log = sqrt(mean((log gt − log pred)²))
-    a_i      = mean(max(gt / pred, pred / gt) < 1.25^i),   i = 1, 2, 3
-
-The reported value of each metric is the mean over images of the per-image values. Arithmetic is float64.
-
-A protocol (:class:`DepthProtocol`) fixes every choice that changes these numbers: where the GT comes from,
-which GT pixels count, the crop, the depth range, median or fixed scaling, how a prediction at another
-resolution is resized, and the stereo baseline used to turn disparity into depth. Its :meth:`card` is
-written into every result.
+A protocol (:class:`DepthProtocol`) fixes every choice that changes the errors of
+:mod:`monosf.metrics.depth.measures`: where the GT comes from, which GT pixels count, the crop, the depth
+range, median or fixed scaling, how a prediction at another resolution is resized, and the stereo baseline
+used to turn disparity into depth. Its :meth:`~DepthProtocol.card` is written into every result. The steps
+that apply it to one frame are :mod:`monosf.metrics.depth.frame_scoring`; the protocol names themselves
+come from the catalogue of every protocol, :mod:`monosf.metrics.protocols`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from monosf.metrics.depth.resize import resize_cv2_linear, sample_align_corners
 from monosf.metrics.depth.velodyne import DEPTH_AXES
 from monosf.metrics.errors import InputError
-
-METRIC_NAMES = ("abs_rel", "sq_rel", "rmse", "rmse_log", "a1", "a2", "a3")
+from monosf.metrics.io.kitti_layout import STEREO_BASELINE_M
+from monosf.metrics.protocols import DEPTH_PROTOCOLS
 
 # (top, bottom, left, right) as fractions of (H, H, W, W); the box is [int32(top·H), int32(bottom·H)) x
 # [int32(left·W), int32(right·W)), truncating toward zero as numpy's astype(np.int32) does.
@@ -39,40 +29,6 @@ CROPS: dict[str, tuple[float, float, float, float] | None] = {
 RESIZES = ("cv2-linear", "align-corners")
 GT_MASKS = ("range", "positive")
 GT_SOURCES = ("velodyne", "kitti-2015-disparity")
-PREDICTION_KINDS = ("depth", "disparity")
-
-
-def depth_errors(gt: np.ndarray, pred: np.ndarray) -> dict[str, float]:
-    """The seven errors (module docstring) of matching 1-D arrays of positive GT and predicted depths."""
-    gt = np.asarray(gt, dtype=np.float64)
-    pred = np.asarray(pred, dtype=np.float64)
-    if gt.ndim != 1 or gt.shape != pred.shape:
-        raise InputError(
-            f"depth errors: need two 1-D arrays of equal length, got {gt.shape} and {pred.shape}"
-        )
-    if gt.size == 0:
-        raise InputError("depth errors: no pixels to evaluate")
-    if not (np.all(gt > 0) and np.all(pred > 0) and np.all(np.isfinite(gt)) and np.all(np.isfinite(pred))):
-        raise InputError("depth errors: depths must be finite and positive")
-    ratio = np.maximum(gt / pred, pred / gt)
-    diff = gt - pred
-    squared = diff * diff
-    return {
-        "abs_rel": float(np.mean(np.abs(diff) / gt)),
-        "sq_rel": float(np.mean(squared / gt)),
-        "rmse": float(np.sqrt(np.mean(squared))),
-        "rmse_log": float(np.sqrt(np.mean((np.log(gt) - np.log(pred)) ** 2))),
-        "a1": float(np.mean(ratio < 1.25)),
-        "a2": float(np.mean(ratio < 1.25**2)),
-        "a3": float(np.mean(ratio < 1.25**3)),
-    }
-
-
-def mean_errors(per_image: Sequence[dict[str, float]]) -> dict[str, float]:
-    """The mean over images of each of the seven per-image errors."""
-    if not per_image:
-        raise InputError("depth errors: no images to average")
-    return {name: float(np.mean([errors[name] for errors in per_image])) for name in METRIC_NAMES}
 
 
 def crop_box(height: int, width: int, crop: str) -> tuple[int, int, int, int]:
@@ -85,17 +41,6 @@ def crop_box(height: int, width: int, crop: str) -> tuple[int, int, int, int]:
     top, bottom, left, right = fractions
     box = np.array([top * height, bottom * height, left * width, right * width]).astype(np.int32)
     return int(box[0]), int(box[1]), int(box[2]), int(box[3])
-
-
-def gt_depth_from_disparity(
-    disparity: np.ndarray, valid: np.ndarray, fx: float, baseline: float
-) -> np.ndarray:
-    """GT depth ``fx · baseline / disparity`` (float64) where ``valid`` and disparity > 0, else 0."""
-    disparity = np.asarray(disparity, dtype=np.float64)
-    usable = np.asarray(valid, dtype=bool) & (disparity > 0)
-    depth = np.zeros(disparity.shape, dtype=np.float64)
-    depth[usable] = fx * baseline / disparity[usable]
-    return depth
 
 
 @dataclass(frozen=True)
@@ -113,7 +58,7 @@ class DepthProtocol:
        (monodepth2) or ``align-corners`` (Self-Mono-SF), see :mod:`monosf.metrics.depth.resize`. A prediction at the GT
        size is used as it is.
     3. ``pred ·= scale``; then, with ``median_scaling``, ``pred ·= median(gt) / median(pred)`` over the pixels.
-    4. Clamp pred to [min_depth, max_depth]; compute :func:`depth_errors`.
+    4. Clamp pred to [min_depth, max_depth]; compute :func:`~monosf.metrics.depth.measures.depth_errors`.
     """
 
     name: str
@@ -202,7 +147,7 @@ EIGEN = DepthProtocol(
     median_scaling=True,
     scale=1.0,
     resize="cv2-linear",
-    baseline=0.54,
+    baseline=STEREO_BASELINE_M,
     focal="P_rect_02[0,0] of the date's calib_cam_to_cam (disparity predictions only)",
 )
 
@@ -223,7 +168,7 @@ EIGEN_SELFMONOSF = DepthProtocol(
     median_scaling=False,
     scale=1.0,
     resize="align-corners",
-    baseline=0.54,
+    baseline=STEREO_BASELINE_M,
     focal="P_rect_02[0,0] of the date's calib_cam_to_cam (disparity predictions only)",
 )
 
@@ -244,11 +189,14 @@ KITTI_2015 = DepthProtocol(
     median_scaling=False,
     scale=1.0,
     resize="align-corners",
-    baseline=0.54,
+    baseline=STEREO_BASELINE_M,
     focal="P_rect_02[0,0] of calib_cam_to_cam/<id>.txt",
 )
 
-PROTOCOLS: dict[str, DepthProtocol] = {p.name: p for p in (EIGEN, EIGEN_SELFMONOSF, KITTI_2015)}
+_DEFINED = {p.name: p for p in (EIGEN, EIGEN_SELFMONOSF, KITTI_2015)}
+PROTOCOLS: dict[str, DepthProtocol] = {name: _DEFINED[name] for name in DEPTH_PROTOCOLS}
+# The protocols whose GT is KITTI raw velodyne depth (the Eigen test split), not KITTI 2015 disparity.
+VELODYNE_PROTOCOLS: tuple[str, ...] = tuple(n for n, p in PROTOCOLS.items() if p.gt_source == "velodyne")
 
 
 def get_protocol(name: str) -> DepthProtocol:
@@ -256,122 +204,3 @@ def get_protocol(name: str) -> DepthProtocol:
     if name not in PROTOCOLS:
         raise InputError(f"depth protocol {name!r}: choose from {', '.join(PROTOCOLS)}")
     return PROTOCOLS[name]
-
-
-@dataclass(frozen=True)
-class DepthPrediction:
-    """A predicted map at its own resolution: depth in metres, or disparity in pixels of its own width."""
-
-    values: np.ndarray
-    kind: str = "depth"
-
-    def __post_init__(self) -> None:
-        if self.kind not in PREDICTION_KINDS:
-            raise InputError(f"prediction kind {self.kind!r}: choose from {', '.join(PREDICTION_KINDS)}")
-        if self.values.ndim != 2 or 0 in self.values.shape:
-            raise InputError(f"prediction: expected a non-empty H x W map, got shape {self.values.shape}")
-
-
-@dataclass(frozen=True)
-class FrameScore:
-    """The errors of one frame, with the number of pixels evaluated and the median-scaling ratio used."""
-
-    frame_id: str
-    errors: dict[str, float]
-    pixels: int
-    scale_ratio: float | None
-
-
-def _gt_mask(gt: np.ndarray, protocol: DepthProtocol) -> tuple[np.ndarray, tuple[int, int, int, int]]:
-    """(mask of evaluated GT pixels inside the crop window, the crop box)."""
-    box = crop_box(gt.shape[0], gt.shape[1], protocol.crop)
-    window = gt[box[0] : box[1], box[2] : box[3]]
-    if protocol.gt_mask == "range":
-        return (window > protocol.min_depth) & (window < protocol.max_depth), box
-    return window > 0, box
-
-
-def evaluated_pixels(gt: np.ndarray, protocol: DepthProtocol) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(rows, cols, gt values) of the GT pixels the protocol evaluates (step 1), in row-major order."""
-    if gt.ndim != 2:
-        raise InputError(f"GT depth: expected an H x W map, got shape {gt.shape}")
-    keep, (r0, r1, c0, c1) = _gt_mask(gt, protocol)
-    rows, cols = np.nonzero(keep)
-    return rows + r0, cols + c0, gt[r0:r1, c0:c1][keep].astype(np.float64)
-
-
-def _positive_and_finite(values: np.ndarray) -> bool:
-    # min and max propagate NaN, so two reductions check everything without temporaries
-    return bool(np.min(values) > 0 and np.max(values) < np.inf)
-
-
-def _sample(
-    quantity: np.ndarray, size: tuple[int, int], rows: np.ndarray, cols: np.ndarray, resize: str
-) -> np.ndarray:
-    if resize == "cv2-linear":
-        return resize_cv2_linear(quantity, size[0], size[1])[rows, cols].astype(np.float64)
-    return sample_align_corners(quantity, size, rows, cols)
-
-
-def prediction_depth_at(
-    prediction: DepthPrediction,
-    size: tuple[int, int],
-    rows: np.ndarray,
-    cols: np.ndarray,
-    protocol: DepthProtocol,
-    fx: float | None = None,
-    name: str = "prediction",
-) -> np.ndarray:
-    """Predicted depth (float64, before scaling) at GT pixels (rows, cols) of a GT of ``size`` (step 2)."""
-    values = prediction.values
-    if prediction.kind == "depth":
-        if not _positive_and_finite(values):
-            raise InputError(f"{name}: depth predictions must be finite and > 0 everywhere")
-        if values.shape == size:
-            return values[rows, cols].astype(np.float64)
-        return 1.0 / _sample(1.0 / values.astype(np.float64), size, rows, cols, protocol.resize)
-    if fx is None:
-        raise InputError(f"{name}: a disparity prediction needs the focal length fx (give the calibration)")
-    if not np.all(np.isfinite(values)) or np.any(values < 0):
-        raise InputError(f"{name}: disparity predictions must be finite and >= 0")
-    if values.shape == size:
-        disparity = values[rows, cols].astype(np.float64)
-    else:
-        normalised = values.astype(np.float64) / values.shape[1]
-        disparity = _sample(normalised, size, rows, cols, protocol.resize) * size[1]
-    with np.errstate(divide="ignore"):
-        return np.where(disparity > 0, fx * protocol.baseline / disparity, np.inf)
-
-
-def score_frame(
-    gt: np.ndarray,
-    prediction: DepthPrediction,
-    protocol: DepthProtocol,
-    fx: float | None = None,
-    frame_id: str = "",
-) -> FrameScore:
-    """The errors of one frame under ``protocol`` (steps 1-4 of :class:`DepthProtocol`)."""
-    name = frame_id or "frame"
-    if gt.ndim != 2:
-        raise InputError(f"{name}: GT depth must be an H x W map, got shape {gt.shape}")
-    if prediction.kind == "depth" and prediction.values.shape == gt.shape:
-        # The common case, with no resize: boolean indexing instead of pixel coordinates (same pixels, same order).
-        if not _positive_and_finite(prediction.values):
-            raise InputError(f"{name}: depth predictions must be finite and > 0 everywhere")
-        keep, (r0, r1, c0, c1) = _gt_mask(gt, protocol)
-        gt_values = gt[r0:r1, c0:c1][keep].astype(np.float64)
-        pred = prediction.values[r0:r1, c0:c1][keep].astype(np.float64)
-    else:
-        rows, cols, gt_values = evaluated_pixels(gt, protocol)
-        pred = prediction_depth_at(prediction, gt.shape, rows, cols, protocol, fx, name)
-    if gt_values.size == 0:
-        raise InputError(f"{name}: no GT pixels left after the {protocol.name} mask and crop")
-    pred = pred * protocol.scale
-    ratio = None
-    if protocol.median_scaling:
-        ratio = float(np.median(gt_values) / np.median(pred))
-        if not np.isfinite(ratio) or ratio <= 0:
-            raise InputError(f"{name}: median scaling ratio {ratio} is not a positive number")
-        pred = pred * ratio
-    pred = np.clip(pred, protocol.min_depth, protocol.max_depth)
-    return FrameScore(frame_id, depth_errors(gt_values, pred), int(gt_values.size), ratio)

@@ -6,8 +6,10 @@ from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
+from monosf.metrics.depth.frame_scoring import FrameScore, score_frame
 from monosf.metrics.depth.inputs import GroundTruthSet, PredictionSet
-from monosf.metrics.depth.protocols import DepthProtocol, FrameScore, mean_errors, score_frame
+from monosf.metrics.depth.measures import mean_errors
+from monosf.metrics.depth.protocols import DepthProtocol
 from monosf.metrics.errors import InputError
 from monosf.metrics.parallel.prefetch import prefetch
 

@@ -1,5 +1,14 @@
-"""Finding the files of a KITTI 2015 scene-flow evaluation: ground-truth folders and prediction folders
-(plain or inside a ``.zip`` as submitted to KITTI), with the checks that make a bad input fail early."""
+"""The KITTI 2015 layout: its constants and file names, and finding the files of a scene-flow evaluation
+(ground-truth folders and prediction folders, plain or inside a ``.zip`` as submitted to KITTI) with the
+checks that make a bad input fail early.
+
+Names of a frame ``<id>`` (six digits in KITTI 2015), the one place they are spelled out:
+
+* ``<id>_10.png`` / ``<id>_11.png``: the image at t / t+1 in ``image_2/`` (left) and ``image_3/`` (right),
+  and at t the GT maps and prediction PNGs (:func:`frame_file`, :func:`next_frame_file`);
+* ``<id>_10.npz``: a prediction as ``monosf predict --format npz`` writes it (:func:`prediction_npz`);
+* ``calib_cam_to_cam/<id>.txt``: the frame's calibration (:func:`calib_file`).
+"""
 
 from __future__ import annotations
 
@@ -14,15 +23,52 @@ from monosf.metrics.errors import ARCHIVE_ERRORS, InputError
 GT_MAPS = ("disp_noc_0", "disp_occ_0", "disp_noc_1", "disp_occ_1", "flow_noc", "flow_occ")
 OBJ_MAP = "obj_map"
 PRED_FOLDERS = ("disp_0", "disp_1", "flow")
-_FRAME_FILE = re.compile(r"^(\d+)_10\.png$")
+STEREO_BASELINE_M = (
+    0.54  # distance between KITTI's colour cameras 2 and 3 (the rig's stereo baseline), metres
+)
+LEFT_IMAGES, RIGHT_IMAGES, CALIB_FOLDER = "image_2", "image_3", "calib_cam_to_cam"
+FRAME_T, FRAME_T1 = "10", "11"  # KITTI 2015's suffixes of the two frames of a scene
+_FRAME_FILE = re.compile(rf"^(\d+)_{FRAME_T}\.png$")
+
+
+def frame_stem(frame_id: str) -> str:
+    """``<id>_10``: the name of frame t without extension (devkit error files, staging of a frame)."""
+    return f"{frame_id}_{FRAME_T}"
 
 
 def frame_file(frame_id: str) -> str:
-    return f"{frame_id}_10.png"
+    """``<id>_10.png``: the image at t, and every GT map and prediction PNG of the frame."""
+    return f"{frame_stem(frame_id)}.png"
+
+
+def next_frame_file(frame_id: str) -> str:
+    """``<id>_11.png``: the image at t+1."""
+    return f"{frame_id}_{FRAME_T1}.png"
+
+
+def prediction_npz(frame_id: str) -> str:
+    """``<id>_10.npz``: a frame's predictions as ``monosf predict --format npz`` writes them."""
+    return f"{frame_stem(frame_id)}.npz"
+
+
+def calib_file(frame_id: str) -> str:
+    """``calib_cam_to_cam/<id>.txt``: a frame's calibration, relative to the KITTI folder."""
+    return f"{CALIB_FOLDER}/{frame_id}.txt"
+
+
+def frame_id_of(name: str) -> str | None:
+    """The frame id of a file name ``<id>_10.png`` (digits only), else None."""
+    match = _FRAME_FILE.match(name)
+    return match.group(1) if match else None
+
+
+FRAME_SUFFIX = frame_file("")  # "_10.png": what a frame file's name ends with after its id
+FRAME_GLOB, PREDICTION_NPZ_GLOB = frame_file("*"), prediction_npz("*")  # every frame's file, for Path.glob
+FRAME_FILE_PATTERN, PREDICTION_NPZ_PATTERN = frame_file("<id>"), prediction_npz("<id>")  # in messages
 
 
 def _ids_in(names) -> set[str]:
-    return {m.group(1) for name in names if (m := _FRAME_FILE.match(name))}
+    return {frame_id for name in names if (frame_id := frame_id_of(name)) is not None}
 
 
 def _list_or_missing(ids: set[str], wanted: list[str]) -> list[str]:
@@ -66,7 +112,7 @@ def open_ground_truth(root: str | os.PathLike) -> GroundTruthFolder:
     ids_per_map = {name: _ids_in(os.listdir(root / name)) for name in maps}
     reference = ids_per_map["disp_occ_0"]
     if not reference:
-        raise InputError(f"{root / 'disp_occ_0'}: no <id>_10.png ground-truth files")
+        raise InputError(f"{root / 'disp_occ_0'}: no {FRAME_FILE_PATTERN} ground-truth files")
     for name, ids in ids_per_map.items():
         if ids != reference:
             only_here = sorted(ids - reference)
@@ -134,12 +180,6 @@ class PredictionSource:
                 raise InputError(f"{self.label(folder, frame_id)}: damaged zip member ({reason})") from None
         return (self.location / folder / frame_file(frame_id)).read_bytes()
 
-    def file_paths(self, frame_ids) -> list[Path] | None:
-        """Paths of the prediction files (None for a zip, which is hashed as one file)."""
-        if self._zip is not None:
-            return None
-        return [self.location / folder / frame_file(f) for folder in self.folders for f in frame_ids]
-
     def check_complete(self, frame_ids: list[str]) -> list[str]:
         """Raise listing every missing prediction file; return a warning for files without GT."""
         missing = []
@@ -148,7 +188,7 @@ class PredictionSource:
         for folder in self.folders:
             ids = self.frame_ids(folder)
             if not ids:
-                raise InputError(f"{self.folder_label(folder)}: no <id>_10.png prediction files")
+                raise InputError(f"{self.folder_label(folder)}: no {FRAME_FILE_PATTERN} prediction files")
             missing += [f"{folder}/{frame_file(i)}" for i in _list_or_missing(ids, frame_ids)]
             extra |= ids - wanted
         if missing:

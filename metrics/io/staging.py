@@ -13,13 +13,14 @@ their owners cannot be checked from here.
 from __future__ import annotations
 
 import functools
-import hashlib
 import os
 import re
 import secrets
 import shutil
 import socket
 from pathlib import Path
+
+from monosf.metrics.io.hashing import sha256_bytes
 
 _PATTERN = re.compile(
     r"^\.(?P<name>.+)\.(?P<role>partial|old)-(?P<host>[0-9a-f]{8})-(?P<pid>\d+)-(?P<start>\d+)-[0-9a-f]{8}$"
@@ -34,7 +35,7 @@ def host_tag() -> str:
         boot = Path("/proc/sys/kernel/random/boot_id").read_text().strip()
     except OSError:
         boot = ""
-    return hashlib.sha256(f"{socket.gethostname()}\0{boot}".encode()).hexdigest()[:8]
+    return sha256_bytes(f"{socket.gethostname()}\0{boot}".encode())[:8]
 
 
 def _stat_fields(pid: int) -> list[str] | None:

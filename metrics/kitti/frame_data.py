@@ -7,13 +7,13 @@ Predictions stay dense (they must be hole-filled as whole maps first).
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass, field
 
 import numpy as np
 from monosf.metrics.errors import InputError
 from monosf.metrics.io import kitti_png
-from monosf.metrics.io.kitti_layout import GT_MAPS, OBJ_MAP, GroundTruthFolder, PredictionSource
+from monosf.metrics.io.hashing import sha256_bytes
+from monosf.metrics.io.kitti_layout import GT_MAPS, OBJ_MAP, GroundTruthFolder, PredictionSource, frame_file
 
 
 @dataclass
@@ -90,18 +90,14 @@ def sparse_from_raw_flow(raw: np.ndarray) -> SparseMap:
     return SparseMap(index, (uv - np.float32(kitti_png.FLOW_OFFSET)) / np.float32(kitti_png.FLOW_SCALE))
 
 
-def _hash(data: bytes) -> str:
-    return hashlib.sha256(data).hexdigest()
-
-
 def file_label(folder: str, frame_id: str) -> str:
     """How a frame's file is named in hashes and provenance: ``<folder>/<id>_10.png``."""
-    return f"{folder}/{frame_id}_10.png"
+    return f"{folder}/{frame_file(frame_id)}"
 
 
 def gt_file_hashes(frame_id: str, contents: dict[str, bytes]) -> dict[str, str]:
     """sha256 of each GT file's contents (from :func:`read_gt_bytes`), keyed by :func:`file_label`."""
-    return {file_label(name, frame_id): _hash(data) for name, data in contents.items()}
+    return {file_label(name, frame_id): sha256_bytes(data) for name, data in contents.items()}
 
 
 def read_gt_bytes(gt: GroundTruthFolder, frame_id: str) -> dict[str, bytes]:
@@ -169,7 +165,7 @@ def read_prediction(source: PredictionSource, frame_id: str, shape: tuple[int, i
             data = source.read(folder, frame_id)
         except (OSError, KeyError):
             raise InputError(f"{label}: cannot read prediction file") from None
-        prediction.file_hashes[file_label(folder, frame_id)] = _hash(data)
+        prediction.file_hashes[file_label(folder, frame_id)] = sha256_bytes(data)
         if folder == "flow":
             raw = kitti_png.read_flow_rgb(data, label)
             maps = PredictionMap(raw, raw[..., 2] > 0, is_flow=True)

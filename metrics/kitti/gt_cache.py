@@ -19,19 +19,24 @@ more than loading the entry. So the cache also remembers, per frame, which conte
 file *states* (path, size, mtime, ctime, inode, device — what ``git`` trusts for its index): while no file
 of a frame changed state, its hashes are taken from that memo; any write, copy or replace changes ctime,
 so a changed file is read and hashed again. The entry itself is still named by content hashes.
+
+Entries and memos are written under the owner-named staging names of :mod:`monosf.metrics.io.staging` (mode
+from the umask, as every file the suite writes) and renamed into place; the staging a killed writer left
+behind is removed by :meth:`GroundTruthCache.remove_stale_staging`, which scoring runs call when they open the
+cache. Keys are digests of :mod:`monosf.metrics.io.hashing`.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import sys
-import tempfile
 import zlib
 from pathlib import Path
 
 import numpy as np
+from monosf.metrics.io.hashing import digest_of_records
+from monosf.metrics.io.staging import remove_stale, staging_name
 from monosf.metrics.kitti.frame_data import FrameGroundTruth, SparseMap
 from monosf.metrics.kitti.scoring_plan import KINDS, METRIC_MAPS, MapPlan, SceneFlowPlan, ScoringPlan, plan_of
 
@@ -45,10 +50,9 @@ _CRC_BYTES = 4
 
 
 def cache_key(file_hashes: dict[str, str]) -> str:
-    digest = hashlib.sha256(f"monosf-gt-cache/{FORMAT_VERSION}\n".encode())
-    for name, value in sorted(file_hashes.items()):
-        digest.update(f"{name.split('/')[0]}\0{value}\n".encode())
-    return digest.hexdigest()
+    """The entry name of a frame: a digest of its GT files' content hashes, keyed by map folder."""
+    records = ((name.split("/")[0], value) for name, value in sorted(file_hashes.items()))
+    return digest_of_records(records, header=f"monosf-gt-cache/{FORMAT_VERSION}\n")
 
 
 class DamagedEntry(ValueError):
@@ -103,21 +107,27 @@ class GroundTruthCache:
         self.directory.mkdir(parents=True, exist_ok=True)
         self._damaged: set[Path] = set()
 
+    def remove_stale_staging(self) -> list[Path]:
+        """Delete the staging files of writers that died before renaming them into place (SIGKILL, OOM
+        killer); a live writer's staging and every other file are left alone. Returns what was removed."""
+        return remove_stale(self.directory) + remove_stale(self.directory / "states")
+
     def state_key(self, files: dict[str, Path]) -> Path | None:
         """Where the memo for ``files`` (label -> path) in their current state lives; None if one is missing.
 
         Take it *before* reading the files: one changed after that has a newer state than the key, so
         it is hashed again next time rather than trusted.
         """
-        digest = hashlib.sha256(f"monosf-gt-state/{FORMAT_VERSION}\n".encode())
+        records = []
         for name, path in sorted(files.items()):
             try:
                 st = os.stat(path)
             except OSError:
                 return None
             state = (st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino, st.st_dev)
-            digest.update(f"{name}\0{os.path.abspath(path)}\0{state}\n".encode())
-        return self.directory / "states" / f"{digest.hexdigest()}.json"
+            records.append((name, f"{os.path.abspath(path)}\0{state}"))
+        digest = digest_of_records(records, header=f"monosf-gt-state/{FORMAT_VERSION}\n")
+        return self.directory / "states" / f"{digest}.json"
 
     def known_hashes(self, key: Path | None, labels) -> dict[str, str] | None:
         """The content hashes remembered under ``key`` (for exactly ``labels``), or None."""
@@ -185,14 +195,15 @@ class GroundTruthCache:
 
 
 def _write_atomic(path: Path, data: bytes) -> None:
+    """Write ``data`` under a staging name owned by this process, then rename it to ``path`` (one step)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".entry-", suffix=path.suffix, dir=path.parent)
+    staging = path.parent / staging_name(path.name)
     try:
-        with os.fdopen(fd, "wb") as handle:
+        with open(staging, "xb") as handle:  # mode 0o666 less the umask, as open() creates any output
             handle.write(data)
-        os.replace(tmp, path)
+        os.replace(staging, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        staging.unlink(missing_ok=True)
         raise
 
 

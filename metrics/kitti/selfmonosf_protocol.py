@@ -17,7 +17,6 @@ from monosf.metrics.kitti.frame_data import FrameGroundTruth, FramePrediction
 from monosf.metrics.kitti.outliers import disparity_outliers, flow_outliers
 
 PIXELS_PER_IMAGE = {"D1": 91875.68, "D2": 91875.68, "Fl": 91875.68, "SF": 91873.4}
-METRICS = ("D1", "D2", "Fl", "SF")
 _GT = {"D1": "disp_occ_0", "D2": "disp_occ_1", "Fl": "flow_occ"}
 _PRED = {"D1": "disp_0", "D2": "disp_1", "Fl": "flow"}
 

@@ -8,7 +8,9 @@ import sys
 from tests.conftest import REPO
 
 MODULES = (
+    "monosf.metrics.depth.measures",
     "monosf.metrics.depth.protocols",
+    "monosf.metrics.depth.frame_scoring",
     "monosf.metrics.depth.inputs",
     "monosf.metrics.depth.scoring",
     "monosf.metrics.depth.resize",
@@ -27,7 +29,8 @@ def test_depth_modules_do_not_import_torch():
     code = (
         "import sys, numpy as np\n"
         + "".join(f"import {m}\n" for m in MODULES)
-        + "from monosf.metrics.depth.protocols import EIGEN_SELFMONOSF, DepthPrediction, score_frame\n"
+        + "from monosf.metrics.depth.frame_scoring import DepthPrediction, score_frame\n"
+        + "from monosf.metrics.depth.protocols import EIGEN_SELFMONOSF\n"
         + "score_frame(np.ones((4, 6)), DepthPrediction(np.ones((2, 3)), 'disparity'), EIGEN_SELFMONOSF, fx=1.0)\n"
         + "assert 'torch' not in sys.modules, 'torch was imported'\n"
     )

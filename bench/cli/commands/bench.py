@@ -114,9 +114,9 @@ def run(args) -> int:
         claim = claim_output_file(
             args.json_out, "monosf bench", inputs, is_own=_is_runtime_report, option="--json"
         )
-    from monosf.bench.perf.timing import pin_compute_threads
+    from monosf.bench.perf.threads import pin_threads
 
-    threads = pin_compute_threads(args.threads)
+    threads = pin_threads(args.threads, torch_pools=True)
 
     from monosf.adapters import registry
     from monosf.adapters.io.kitti_frames import list_frames, load_pair
@@ -124,8 +124,8 @@ def run(args) -> int:
     from monosf.bench.perf.conv_floor import measure_conv_floor
     from monosf.bench.perf.forward_bench import benchmark_adapter, synthetic_pair
     from monosf.bench.perf.matmul_bound import MATMUL_SIZE, measure_matmul_bound
-    from monosf.bench.perf.timing import environment_fingerprint
     from monosf.bench.results.atomic import atomic_write_bytes
+    from monosf.bench.results.provenance import environment, load_average_1m
     from monosf.metrics.errors import InputError
 
     options = parse_set_options(args.set)
@@ -145,7 +145,7 @@ def run(args) -> int:
             raise InputError("a stereo adapter needs --data with image_3/ (the synthetic pair is monocular)")
         pair = synthetic_pair()
 
-    load_before = environment_fingerprint()["load_average_1m"]
+    load_before = load_average_1m()
     wants_floor = not args.no_floor and any(hasattr(adapter, "benchmark_forward") for adapter in adapters)
     # The floor is measured before and after the adapters and the mean is used, so that a change of machine
     # load during the run (other processes on a shared host) biases forward/floor less; both are kept.
@@ -187,8 +187,8 @@ def run(args) -> int:
         if result["stages_s"]:
             print("  stages: " + ", ".join(f"{k} {v:.4f} s" for k, v in result["stages_s"].items()))
 
-    environment = environment_fingerprint()
-    environment["load_average_1m_before"] = load_before
+    fingerprint = environment(runtime=True)
+    fingerprint["load_average_1m_before"] = load_before
     report = {
         "schema": SCHEMA,
         "kind": "runtime",
@@ -223,7 +223,7 @@ def run(args) -> int:
         "matmul_bound_over_floor": bound_s / floor_s if wants_floor else None,
         "results": results,
         "threads": threads,
-        "provenance": environment,
+        "provenance": fingerprint,
     }
     if len(results) == 1:  # the headline figures of a single-adapter run, also at the top level
         for key in (

@@ -28,7 +28,7 @@ def run(args) -> int:
     from monosf.adapters.selfmonosf.onnx_export import export_onnx, is_suite_export
     from monosf.bench.results.atomic import atomic_write_bytes
     from monosf.bench.results.output_paths import claim_output_file
-    from monosf.bench.results.provenance import sha256_file
+    from monosf.metrics.io.hashing import sha256_file
 
     claim = claim_output_file(
         args.out, "monosf export-onnx", [("--checkpoint", args.checkpoint)], is_own=is_suite_export

@@ -5,17 +5,27 @@ from __future__ import annotations
 import json
 
 from monosf.bench.cli.options import positive_count
+from monosf.metrics.io.kitti_layout import (
+    FRAME_FILE_PATTERN,
+    LEFT_IMAGES,
+    PREDICTION_NPZ_GLOB,
+    next_frame_file,
+)
 
 NAME = "predict"
 # Predictions written before output markers existed (monosf.bench.results.output_paths) are replaced like marked ones.
-LEGACY_NAMES = ("prediction_info.json", "disp_0", "disp_1", "flow", "*_10.npz")
+LEGACY_NAMES = ("prediction_info.json", "disp_0", "disp_1", "flow", PREDICTION_NPZ_GLOB)
 HELP = "run an adapter on a KITTI 2015-style folder and write KITTI PNGs or npz predictions"
 
 
 def add_arguments(parser) -> None:
     parser.add_argument("--adapter", required=True, help="adapter name (see `monosf adapters`)")
     parser.add_argument("--checkpoint", help="checkpoint file (.ckpt, official layout)")
-    parser.add_argument("--data", required=True, help="folder with image_2/<id>_10.png, <id>_11.png")
+    parser.add_argument(
+        "--data",
+        required=True,
+        help=f"folder with {LEFT_IMAGES}/{FRAME_FILE_PATTERN}, {next_frame_file('<id>')}",
+    )
     parser.add_argument("--out", required=True, help="output folder (written atomically)")
     parser.add_argument("--format", choices=("kitti-png", "npz"), default="kitti-png")
     parser.add_argument("--set", action="append", metavar="KEY=VALUE", help="adapter option (repeatable)")

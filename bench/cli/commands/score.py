@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 
 from monosf.bench.cli.options import positive_count
+from monosf.metrics.protocols import SCENE_FLOW_PROTOCOLS
 
 NAME = "score"
 HELP = "score disp_0/ disp_1/ flow/ predictions (folder or .zip) against KITTI 2015 scene-flow ground truth"
@@ -18,7 +19,7 @@ def add_arguments(parser) -> None:
     parser.add_argument(
         "--workers", type=positive_count, default=1, help="processes decoding and scoring frames"
     )
-    parser.add_argument("--protocol", choices=("devkit", "selfmonosf"), default="devkit")
+    parser.add_argument("--protocol", choices=SCENE_FLOW_PROTOCOLS, default="devkit")
     parser.add_argument(
         "--gt-cache", metavar="DIR", help="cache of decoded GT, keyed by the GT files' hashes"
     )

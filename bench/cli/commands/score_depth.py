@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import argparse
 
+from monosf.metrics.io.kitti_layout import PREDICTION_NPZ_PATTERN, STEREO_BASELINE_M
+from monosf.metrics.protocols import DEPTH_PROTOCOLS
+
 NAME = "score-depth"
 HELP = (
     "score depth predictions against GT depth (Eigen / KITTI 2015 protocols); writes metrics.json and tables"
@@ -20,9 +23,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "pred",
         metavar="PRED",
-        help="folder of <id>.npy depth (m), disp_0/<id>.png disparities (px), or <id>_10.npz",
+        help=f"folder of <id>.npy depth (m), disp_0/<id>.png disparities (px), or {PREDICTION_NPZ_PATTERN}",
     )
-    parser.add_argument("--protocol", required=True, choices=("eigen", "eigen-selfmonosf", "kitti-2015"))
+    parser.add_argument("--protocol", required=True, choices=DEPTH_PROTOCOLS)
     parser.add_argument("--out", required=True, help="output folder (written atomically)")
     parser.add_argument(
         "--split", help="split file naming the GT frames (required for a gt_depths.npz without frame ids)"
@@ -48,7 +51,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="fixed factor applied to predicted depth (e.g. 5.4); turns median scaling off unless --median-scaling",
     )
     parser.add_argument(
-        "--baseline", type=float, help="stereo baseline in m for disparity <-> depth (default 0.54)"
+        "--baseline",
+        type=float,
+        help=f"stereo baseline in m for disparity <-> depth (default {STEREO_BASELINE_M:g})",
     )
     parser.add_argument(
         "--gt-depth-axis", choices=("lidar-x", "camera-z"), help="declare the GT's depth axis"

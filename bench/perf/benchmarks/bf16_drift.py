@@ -46,18 +46,19 @@ def array_drift(fp32, bf16) -> dict:
 def outlier_changes(gt_dir: Path, fp32_dir: Path, bf16_dir: Path, frame_id: str) -> dict:
     """Share of GT-valid pixels whose D1 / D2 / Fl outlier status differs between the two PNG predictions."""
     from monosf.metrics.io import kitti_png
+    from monosf.metrics.io.kitti_layout import frame_file
     from monosf.metrics.kitti.outliers import disparity_outliers, flow_outliers
 
-    result = {}
+    result, name = {}, frame_file(frame_id)
     for metric, gt_sub, pred_sub in (("D1", "disp_occ_0", "disp_0"), ("D2", "disp_occ_1", "disp_1")):
-        gt, valid = kitti_png.read_disparity(gt_dir / gt_sub / f"{frame_id}_10.png")
-        a, _ = kitti_png.read_disparity(fp32_dir / pred_sub / f"{frame_id}_10.png")
-        b, _ = kitti_png.read_disparity(bf16_dir / pred_sub / f"{frame_id}_10.png")
+        gt, valid = kitti_png.read_disparity(gt_dir / gt_sub / name)
+        a, _ = kitti_png.read_disparity(fp32_dir / pred_sub / name)
+        b, _ = kitti_png.read_disparity(bf16_dir / pred_sub / name)
         changed = disparity_outliers(gt, a)[valid] != disparity_outliers(gt, b)[valid]
         result[metric] = {"valid_pixels": int(valid.sum()), "changed": int(changed.sum())}
-    gt, valid = kitti_png.read_flow(gt_dir / "flow_occ" / f"{frame_id}_10.png")
-    a, _ = kitti_png.read_flow(fp32_dir / "flow" / f"{frame_id}_10.png")
-    b, _ = kitti_png.read_flow(bf16_dir / "flow" / f"{frame_id}_10.png")
+    gt, valid = kitti_png.read_flow(gt_dir / "flow_occ" / name)
+    a, _ = kitti_png.read_flow(fp32_dir / "flow" / name)
+    b, _ = kitti_png.read_flow(bf16_dir / "flow" / name)
     changed = flow_outliers(gt, a)[valid] != flow_outliers(gt, b)[valid]
     result["Fl"] = {"valid_pixels": int(valid.sum()), "changed": int(changed.sum())}
     for entry in result.values():
@@ -77,16 +78,17 @@ def run(checkpoint: Path, out: Path, threads: int) -> dict:
     from monosf.adapters.io.prediction_files import write_prediction
     from monosf.adapters.selfmonosf.adapter import SelfMonoSFAdapter
     from monosf.adapters.selfmonosf.fast_forward import bf16_supported
-    from monosf.bench.perf.timing import environment_fingerprint, pin_compute_threads
-    from monosf.bench.results.provenance import sha256_file
+    from monosf.bench.perf.threads import pin_threads
+    from monosf.bench.results.provenance import environment
+    from monosf.metrics.io.hashing import sha256_file
 
-    threads_info = pin_compute_threads(threads)
+    threads_info = pin_threads(threads, torch_pools=True)
     report = {
         "schema": "monosf-bench/bf16-drift/1",
         "checkpoint": {"path": str(checkpoint), "sha256": sha256_file(checkpoint)},
         "bf16_supported": bf16_supported(),
         "threads": threads_info,
-        "provenance": environment_fingerprint(),
+        "provenance": environment(runtime=True),
     }
     if not report["bf16_supported"]:
         report["note"] = "this CPU has no native bf16: precision=bf16 falls back to fp32, no drift to measure"

@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 from monosf.bench.perf.threads import pin_threads
+from monosf.metrics.depth.protocols import VELODYNE_PROTOCOLS
 
 EIGEN_SPLIT = (
     Path(__file__).resolve().parents[3].parent / "shared" / "kitti" / "splits" / "eigen_test_files.txt"
@@ -67,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=697)
     parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument("--protocol", default="eigen", choices=("eigen", "eigen-selfmonosf"))
+    parser.add_argument("--protocol", default="eigen", choices=VELODYNE_PROTOCOLS)
     parser.add_argument(
         "--workdir", help="keep and reuse the synthetic set here (default: a temporary folder, removed)"
     )

@@ -31,6 +31,7 @@ from pathlib import Path
 import cv2
 from monosf.bench.perf.host_load import run_quietly
 from monosf.bench.results.provenance import environment
+from monosf.metrics.io.kitti_layout import FRAME_GLOB, frame_file
 
 CASE = Path(__file__).resolve().parents[3].parent / "shared" / "reference" / "devkit" / "real3_classical"
 
@@ -40,9 +41,9 @@ def build_folder(root: Path, frames: int) -> tuple[Path, Path]:
         for folder in sorted((CASE / side).iterdir()):
             target = root / side / folder.name
             target.mkdir(parents=True)
-            sources = sorted(folder.glob("*_10.png"))
+            sources = sorted(folder.glob(FRAME_GLOB))
             for i in range(frames):
-                shutil.copyfile(sources[i % len(sources)], target / f"{i:06d}_10.png")
+                shutil.copyfile(sources[i % len(sources)], target / frame_file(f"{i:06d}"))
     return root / "gt", root / "pred"
 
 

@@ -43,9 +43,9 @@ def run(
     clock: str = "wall",
     samples: int = 30,
 ) -> dict:
-    from monosf.bench.perf.timing import pin_compute_threads
+    from monosf.bench.perf.threads import pin_threads
 
-    threads_info = pin_compute_threads(threads)
+    threads_info = pin_threads(threads, torch_pools=True)
     import torch
     from monosf.adapters.selfmonosf.adapter import SelfMonoSFAdapter
     from monosf.adapters.selfmonosf.fast_forward import bf16_supported
@@ -53,7 +53,8 @@ def run(
     from monosf.bench.perf.forward_bench import synthetic_pair
     from monosf.bench.perf.host_load import HostLoad
     from monosf.bench.perf.matmul_bound import MATMUL_SIZE, matmul_bound
-    from monosf.bench.perf.timing import CLOCKS, environment_fingerprint, summarize
+    from monosf.bench.perf.timing import CLOCKS, summarize
+    from monosf.bench.results.provenance import environment
 
     timer = CLOCKS[clock]
 
@@ -150,7 +151,7 @@ def run(
         "stats": stats,
         "forward_over_floor": ratios,
         "threads_info": threads_info,
-        "provenance": environment_fingerprint(),
+        "provenance": environment(runtime=True),
     }
 
 

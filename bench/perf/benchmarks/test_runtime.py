@@ -13,7 +13,7 @@ import pytest
 import torch
 from monosf.bench.perf.conv_floor import build_convolution, selfmonosf_convolutions
 from monosf.bench.perf.forward_bench import synthetic_pair
-from monosf.bench.perf.timing import pin_compute_threads
+from monosf.bench.perf.threads import pin_threads
 
 REPO = Path(__file__).resolve().parents[3]
 SHARED = Path(os.environ.get("MONOSF_SHARED", REPO.parent / "shared"))
@@ -23,7 +23,7 @@ THREADS = int(os.environ.get("MONOSF_BENCH_THREADS", "2"))
 
 @pytest.fixture(scope="module", autouse=True)
 def pinned_threads():
-    return pin_compute_threads(THREADS)
+    return pin_threads(THREADS, torch_pools=True)
 
 
 @pytest.mark.parametrize("name", ["pyramid0.0", "decoder4.0", "decoder4.1", "context.2"])

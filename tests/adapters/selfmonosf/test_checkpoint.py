@@ -7,8 +7,8 @@ import torch
 from monosf.adapters.selfmonosf.checkpoint import load_checkpoint, save_official
 from monosf.adapters.selfmonosf.network import QUANTITIES, MonoSceneFlow
 from monosf.bench.cli import main
-from monosf.bench.results.provenance import sha256_file
 from monosf.metrics.errors import InputError
+from monosf.metrics.io.hashing import sha256_file
 
 from tests.conftest import shared_path
 

@@ -17,6 +17,7 @@ from monosf.bench.cli import main
 from monosf.bench.data import synthetic_scene as syn
 from monosf.metrics.errors import InputError
 from monosf.metrics.io import calib, kitti_png
+from monosf.metrics.io.kitti_layout import STEREO_BASELINE_M
 
 H, W = 60, 200  # small; K rescaled from KITTI's
 DISP_STEP = 1 / 256  # PNG quantisation (the writer truncates)
@@ -69,7 +70,7 @@ def test_ground_disparity_follows_the_plane_equation(ground_frame):
     on_ground = (z <= syn.GROUND_FAR_M) & (np.abs(x) <= syn.GROUND_HALF_WIDTH_M)
     assert 0.3 < on_ground.mean() < 0.7 and not on_ground.all(axis=1).all()
     np.testing.assert_array_equal(valid, on_ground)
-    expected = fx * syn.KITTI_BASELINE_M / z[on_ground]
+    expected = fx * STEREO_BASELINE_M / z[on_ground]
     assert np.all((expected - disp[on_ground] >= 0) & (expected - disp[on_ground] < DISP_STEP))
 
 
@@ -87,7 +88,7 @@ def test_static_ground_flow_under_forward_motion_points_away_from_the_expansion_
     assert np.all(np.einsum("ij,ij->i", radial, flow[valid]) > 0)  # outward
     disp_1, valid_1 = gt["disp_occ_1"]
     assert np.array_equal(valid_1, valid)
-    np.testing.assert_allclose(disp_1[valid], fx * syn.KITTI_BASELINE_M / (z[valid] - 1.0), atol=DISP_STEP)
+    np.testing.assert_allclose(disp_1[valid], fx * STEREO_BASELINE_M / (z[valid] - 1.0), atol=DISP_STEP)
     # Pixels near the bottom corners leave the image at t+1: occ but not noc.
     _, noc = gt["flow_noc"]
     leaving = valid & (

@@ -4,13 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from monosf.bench.perf.timing import (
-    environment_fingerprint,
-    measure_peak_rss,
-    onnx_session_options,
-    summarize,
-    time_function,
-)
+from monosf.bench.perf.timing import measure_peak_rss, summarize, time_function
+from monosf.bench.results.provenance import environment
 
 
 def test_summarize_median_and_iqr_by_hand():
@@ -47,14 +42,8 @@ def test_peak_rss_sees_a_40_mib_allocation():
     assert result["method"]
 
 
-def test_onnx_session_options_pin_intra_op_threads():
-    options = onnx_session_options(2)
-    assert options.intra_op_num_threads == 2
-    assert options.inter_op_num_threads == 1
-
-
-def test_environment_fingerprint_names_cpu_and_libraries():
-    env = environment_fingerprint()
+def test_runtime_environment_names_cpu_and_libraries():
+    env = environment(runtime=True)
     assert env["cpu"]
     assert isinstance(env["cpu_flags"], list)
     assert env["packages"]["torch"] is not None

@@ -8,21 +8,16 @@ import math
 
 import numpy as np
 import pytest
-from monosf.metrics.depth import protocols
-from monosf.metrics.depth.protocols import (
-    EIGEN,
-    EIGEN_SELFMONOSF,
-    KITTI_2015,
+from monosf.metrics.depth import measures
+from monosf.metrics.depth.frame_scoring import (
     DepthPrediction,
-    crop_box,
-    depth_errors,
     evaluated_pixels,
-    get_protocol,
     gt_depth_from_disparity,
-    mean_errors,
     prediction_depth_at,
     score_frame,
 )
+from monosf.metrics.depth.measures import depth_errors, mean_errors
+from monosf.metrics.depth.protocols import EIGEN, EIGEN_SELFMONOSF, KITTI_2015, crop_box, get_protocol
 from monosf.metrics.errors import InputError
 
 
@@ -233,4 +228,4 @@ def test_varying_a_protocol_records_what_changed():
 
 
 def test_metric_names_match_the_result_convention():
-    assert protocols.METRIC_NAMES == ("abs_rel", "sq_rel", "rmse", "rmse_log", "a1", "a2", "a3")
+    assert measures.METRIC_NAMES == ("abs_rel", "sq_rel", "rmse", "rmse_log", "a1", "a2", "a3")

@@ -17,7 +17,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from monosf.metrics.depth.protocols import METRIC_NAMES
+from monosf.metrics.depth.measures import METRIC_NAMES
 from monosf.metrics.kitti import scene_flow, selfmonosf_protocol
 from monosf.metrics.statistics import MEAN_OF_RATIOS, RATIO_OF_SUMS, FigureSet, PerFrameFigure
 

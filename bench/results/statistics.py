@@ -20,7 +20,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from monosf.metrics.depth.protocols import METRIC_NAMES
+from monosf.metrics.depth.measures import METRIC_NAMES
 from monosf.metrics.directions import HIGHER, LOWER, direction
 from monosf.metrics.errors import InputError
 from monosf.metrics.figure_sets import depth_figures, kitti_figures

@@ -1,6 +1,9 @@
 """The ``monosf`` command line: discovers the sub-commands in :mod:`monosf.bench.cli.commands` and runs one.
 
-Every :class:`~monosf.metrics.errors.InputError` becomes one line on stderr and exit code 2.
+Every :class:`~monosf.metrics.errors.InputError` becomes one line on stderr and exit code 2. A scoring worker
+that died (killed by the OOM killer, crashed) becomes one line and exit code 1: not the input's fault, and the
+parent's traceback would only show the pool's plumbing. An exception raised *inside* a worker (a bug) keeps its
+traceback, the worker's included.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ from monosf.bench import __version__
 from monosf.bench.cli import commands
 from monosf.bench.cli.options import OneLineParser
 from monosf.metrics.errors import InputError
+from monosf.metrics.parallel.worker_pool import WorkerError
 
 
 def _command_modules() -> list:
@@ -45,6 +49,11 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as error:
         print(f"monosf {args.command}: error: {error}", file=sys.stderr)
         return 2
+    except WorkerError as error:
+        if error.__cause__ is not None:  # raised inside a worker: carries the worker's traceback, show it
+            raise
+        print(f"monosf {args.command}: error: {error}", file=sys.stderr)
+        return 1
     except BrokenPipeError:  # e.g. `monosf reported | head`
         sys.stderr.close()
         return 0

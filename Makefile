@@ -1,9 +1,10 @@
 # `make demo` and `make test` are the two commands of the README; both install into .venv first.
+# `make test` (what CI runs) runs every test; `make test-fast` leaves out those marked slow (> ~5 s each).
 VENV   ?= .venv
 PYTHON ?= python3
 BIN    := $(VENV)/bin
 
-.PHONY: install demo test lint format bench
+.PHONY: install demo test test-fast lint format bench
 
 $(BIN)/monosf: pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -19,8 +20,12 @@ demo: install
 test: install
 	$(BIN)/python -m pytest -q
 
+test-fast: install
+	$(BIN)/python -m pytest -q -m "not slow"
+
+# the import layers of pyproject.toml's [tool.importlinter] (tests/test_import_layers.py checks them in `make test`)
 lint: install
-	$(BIN)/ruff check . && $(BIN)/ruff format --check .
+	$(BIN)/lint-imports --no-cache && $(BIN)/ruff check . && $(BIN)/ruff format --check .
 
 format: install
 	$(BIN)/ruff format . && $(BIN)/ruff check --fix .

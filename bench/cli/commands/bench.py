@@ -3,12 +3,30 @@
 from __future__ import annotations
 
 import json
+from typing import TYPE_CHECKING
 
 from monosf.bench.cli.options import positive_count
+
+if TYPE_CHECKING:
+    import argparse
+
+    from monosf.adapters.base import FramePair
+    from monosf.bench.perf.conv_floor import ConvFloor
 
 NAME = "bench"
 HELP = "time adapters' full test-time forward on N pinned threads (median, IQR, stages, peak RSS, conv floor)"
 SCHEMA = "monosf-bench/runtime/1"
+# the figures of a single-adapter run that are also at the document's top level
+HEADLINE = (
+    "forward_median_s",
+    "forward_iqr_s",
+    "forward_over_floor",
+    "forward_over_floor_paired",
+    "evaluation_forward_median_s",
+    "evaluation_forward_over_floor",
+    "stages_s",
+    "peak_rss_bytes",
+)
 
 
 def add_arguments(parser) -> None:
@@ -123,7 +141,7 @@ def run(args) -> int:
     from monosf.bench.cli.options import parse_set_options
     from monosf.bench.perf.conv_floor import measure_conv_floor
     from monosf.bench.perf.forward_bench import benchmark_adapter, synthetic_pair
-    from monosf.bench.perf.matmul_bound import MATMUL_SIZE, measure_matmul_bound
+    from monosf.bench.perf.matmul_bound import measure_matmul_bound
     from monosf.bench.perf.timing import environment_fingerprint
     from monosf.bench.results.atomic import atomic_write_bytes
     from monosf.metrics.errors import InputError
@@ -169,26 +187,64 @@ def run(args) -> int:
     ]
     floor_after = measure_conv_floor(clock=args.clock, **quiet) if wants_floor else None
     bound_after = measure_matmul_bound(floor_after.gflop, clock=args.clock, **quiet) if wants_floor else None
-    floor_s = 0.5 * (floor_before.total_s + floor_after.total_s) if wants_floor else None
-    bound_s = 0.5 * (bound_before + bound_after) if wants_floor else None
-    if wants_floor:
-        print(
-            f"conv floor: {floor_s:.4f} s for {floor_before.gflop:.1f} GFLOP "
-            f"(before {floor_before.total_s:.4f} s, after {floor_after.total_s:.4f} s); "
-            f"the same GFLOP at fp32 matmul speed: {bound_s:.4f} s = {bound_s / floor_s:.3f} x floor"
-        )
+    environment = environment_fingerprint()
+    environment["load_average_1m_before"] = load_before
+    report = assemble_report(
+        args,
+        options,
+        pair,
+        results,
+        floors=(floor_before, floor_after) if wants_floor else None,
+        bounds=(bound_before, bound_after) if wants_floor else None,
+        threads=threads,
+        environment=environment,
+    )
+    for line in report_lines(report):
+        print(line)
+    if claim is not None:
+        atomic_write_bytes(claim, (json.dumps(report, indent=2) + "\n").encode())
+        print(f"wrote {args.json_out}")
+    return 0
+
+
+def assemble_report(
+    args: argparse.Namespace,
+    options: dict,
+    pair: FramePair,
+    results: list[dict],
+    floors: tuple[ConvFloor, ConvFloor] | None,
+    bounds: tuple[float, float] | None,
+    threads: dict,
+    environment: dict,
+) -> dict:
+    """The ``--json`` document of a run, from what was measured; computes nothing but means and ratios.
+
+    Args:
+        args: the parsed ``monosf bench`` arguments (the protocol part of the document).
+        options: the adapter options in effect (``--set`` plus ``--backend`` / ``--precision``).
+        pair: the frame pair that was timed.
+        results: one :func:`~monosf.bench.perf.forward_bench.benchmark_adapter` result per adapter; copied, and
+            in forward mode given ``conv_floor_s``, ``forward_over_floor`` and ``evaluation_forward_over_floor``.
+        floors: the convolution floor measured before and after the adapters (the mean is the floor), or
+            ``None`` when none was measured (``--no-floor``, or no adapter with a torch forward).
+        bounds: the matmul bound measured after each floor (seconds), or ``None`` with ``floors``.
+        threads: what :func:`~monosf.bench.perf.timing.pin_compute_threads` set.
+        environment: the provenance (:func:`~monosf.bench.perf.timing.environment_fingerprint`).
+    """
+    from monosf.bench.perf.matmul_bound import MATMUL_SIZE
+
+    if (floors is None) != (bounds is None):
+        raise ValueError("floors and bounds are measured together: give both or neither")
+    floor_before, floor_after = floors if floors is not None else (None, None)
+    floor_s = 0.5 * (floor_before.total_s + floor_after.total_s) if floors is not None else None
+    bound_s = 0.5 * (bounds[0] + bounds[1]) if bounds is not None else None
+    results = [dict(result) for result in results]
     for result in results:
         if result["mode"] == "forward" and floor_s:
             result["conv_floor_s"] = floor_s
             result["forward_over_floor"] = result["forward_median_s"] / floor_s
             if result.get("evaluation_forward_median_s") is not None:
                 result["evaluation_forward_over_floor"] = result["evaluation_forward_median_s"] / floor_s
-        print(_summary_line(result))
-        if result["stages_s"]:
-            print("  stages: " + ", ".join(f"{k} {v:.4f} s" for k, v in result["stages_s"].items()))
-
-    environment = environment_fingerprint()
-    environment["load_average_1m_before"] = load_before
     report = {
         "schema": SCHEMA,
         "kind": "runtime",
@@ -220,24 +276,29 @@ def run(args) -> int:
         "conv_floor_after_s": floor_after.total_s if floor_after else None,
         "conv_floor": floor_before.as_dict() if floor_before else None,
         "matmul_bound_s": bound_s,
-        "matmul_bound_over_floor": bound_s / floor_s if wants_floor else None,
+        "matmul_bound_over_floor": bound_s / floor_s if floors is not None else None,
         "results": results,
         "threads": threads,
         "provenance": environment,
     }
     if len(results) == 1:  # the headline figures of a single-adapter run, also at the top level
-        for key in (
-            "forward_median_s",
-            "forward_iqr_s",
-            "forward_over_floor",
-            "forward_over_floor_paired",
-            "evaluation_forward_median_s",
-            "evaluation_forward_over_floor",
-            "stages_s",
-            "peak_rss_bytes",
-        ):
+        for key in HEADLINE:
             report[key] = results[0][key]
-    if claim is not None:
-        atomic_write_bytes(claim, (json.dumps(report, indent=2) + "\n").encode())
-        print(f"wrote {args.json_out}")
-    return 0
+    return report
+
+
+def report_lines(report: dict) -> list[str]:
+    """What ``monosf bench`` prints for ``report``: the floor (if measured), then each adapter and its stages."""
+    lines = []
+    if report["conv_floor"] is not None:
+        floor_s, bound_s = report["conv_floor_s"], report["matmul_bound_s"]
+        lines.append(
+            f"conv floor: {floor_s:.4f} s for {report['conv_floor']['gflop']:.1f} GFLOP "
+            f"(before {report['conv_floor_before_s']:.4f} s, after {report['conv_floor_after_s']:.4f} s); "
+            f"the same GFLOP at fp32 matmul speed: {bound_s:.4f} s = {bound_s / floor_s:.3f} x floor"
+        )
+    for result in report["results"]:
+        lines.append(_summary_line(result))
+        if result["stages_s"]:
+            lines.append("  stages: " + ", ".join(f"{k} {v:.4f} s" for k, v in result["stages_s"].items()))
+    return lines

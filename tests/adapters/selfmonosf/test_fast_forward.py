@@ -208,6 +208,7 @@ def reference_outputs(network, half_size_inputs):
         return network(*half_size_inputs)
 
 
+@pytest.mark.slow
 def test_fast_forward_equals_the_reference_forward(network, half_size_inputs, reference_outputs):
     with torch.inference_mode():
         fast = FastTestTimeForward(network)(*half_size_inputs)
@@ -219,6 +220,7 @@ def test_fast_forward_equals_the_reference_forward(network, half_size_inputs, re
             assert relative_to_max(ours, reference) <= REL_TOL, f"{name}[{index}]"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "precision",
     [
@@ -247,6 +249,7 @@ def test_fast_forward_leaves_the_network_untouched(network):
     assert isinstance(network.feature_pyramid_extractor.convs[0][0][1], torch.nn.LeakyReLU)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not bf16_supported(), reason="this CPU has no native bf16")
 def test_bf16_keeps_geometry_in_fp32_and_stays_near_fp32(network, half_size_inputs, reference_outputs):
     fast = FastTestTimeForward(network, "bf16")
@@ -293,6 +296,7 @@ def test_adapter_options_for_precision_and_forward_impl(shared):
     }
 
 
+@pytest.mark.slow
 def test_benchmark_forward_runs_the_prepared_pair(shared, network):
     checkpoint = shared("reference", "selfmonosf", "selfmonosf_random_seed0.ckpt")
     pair = load_pair(shared("kitti", "selfmonosf_demo_000139"), "000139")

@@ -57,6 +57,7 @@ def onnx_run(exported, checkpoint):
     return adapter, {k: v.numpy() for k, v in adapter.outputs(pair).items()}
 
 
+@pytest.mark.slow
 def test_export_summary_records_checkpoint_and_threshold(exported, checkpoint):
     path, summary = exported
     assert summary["warp_mask_threshold"] == 0.999
@@ -72,6 +73,7 @@ def test_export_summary_records_checkpoint_and_threshold(exported, checkpoint):
     assert not any(node.op_type == "Inverse" for node in model.graph.node)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", COMPARED)
 def test_onnx_backend_matches_the_golden(onnx_run, key):
     golden = np.load(shared_path("reference", "selfmonosf", "golden_000139_robustmask.npz"))
@@ -80,17 +82,20 @@ def test_onnx_backend_matches_the_golden(onnx_run, key):
     assert np.abs(ours.astype(np.float64) - golden[key]).max() <= ONNX_TOL * np.abs(golden[key]).max()
 
 
+@pytest.mark.slow
 def test_onnx_adapter_describes_its_backend(onnx_run, exported):
     info = onnx_run[0].describe()
     assert info["options"]["backend"] == "onnx" and info["options"]["threads"] == 2
     assert info["onnx"]["path"] == str(exported[0]) and info["onnx"]["sha256"] == exported[1]["onnx_sha256"]
 
 
+@pytest.mark.slow
 def test_onnx_model_with_another_threshold_is_refused(exported, checkpoint):
     with pytest.raises(InputError, match=r"exported with warp_mask_threshold=0\.999, not 1\.0"):
         SelfMonoSFAdapter(checkpoint, backend="onnx", onnx_model=exported[0], warp_mask_threshold=1.0)
 
 
+@pytest.mark.slow
 def test_onnx_model_of_another_checkpoint_is_refused(exported, checkpoint, tmp_path):
     other = tmp_path / "other.ckpt"
     data = torch.load(checkpoint, weights_only=True)

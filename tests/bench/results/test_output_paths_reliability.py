@@ -340,7 +340,17 @@ def _umask() -> int:
 
 
 @pytest.mark.parametrize(
-    "name", ["score", "score-depth", "merge", "predict", "plots", "tables", "run", "demo"]
+    "name",
+    [
+        "score",
+        "score-depth",
+        "merge",
+        "predict",
+        "plots",
+        "tables",
+        "run",
+        pytest.param("demo", marks=pytest.mark.slow),
+    ],
 )
 def test_an_earlier_own_output_is_replaced_and_nothing_else_is_touched(root, capsys, name):
     command = FOLDER_COMMANDS[name]

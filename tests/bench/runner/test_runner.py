@@ -133,6 +133,7 @@ def test_shards_merge_into_the_single_run(setup, capsys):
     }
 
 
+@pytest.mark.slow
 def test_paper_table_row_with_the_reference_model_and_checkpoint_invalidation(tmp_path, capsys):
     """Table 4's Self-Mono-SF row on a real KITTI frame with an official-layout checkpoint; changing the
     weights must re-run the model rather than serve the cached result."""

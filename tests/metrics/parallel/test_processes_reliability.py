@@ -250,6 +250,7 @@ def test_ctrl_c_of_score_with_workers_is_one_line_and_leaves_nothing(
         assert _metrics(out) == reference_metrics
 
 
+@pytest.mark.slow
 def test_ctrl_c_of_run_while_scoring_exits_130_and_the_rerun_resumes(busy_data, tmp_path):
     gt, _ = busy_data
     experiment = tmp_path / "interrupt_test.toml"

@@ -86,7 +86,7 @@ class ComparedResult:
 
 
 def _gt_digest_of_hashes(hashes: dict[str, str]) -> str | None:
-    from monosf.bench.results.provenance import digest_of_hashes
+    from monosf.metrics.io.hashing import digest_of_hashes
 
     gt = {name: digest for name, digest in hashes.items() if name.startswith("gt/")}
     return digest_of_hashes(gt) if gt else None

@@ -341,7 +341,7 @@ def build_submission(
                 if on_file is not None:
                     on_file(name)
             archive.comment = archive_comment(benchmark, len(members))
-        from monosf.bench.results.provenance import sha256_file
+        from monosf.metrics.io.hashing import sha256_file
 
         digest = sha256_file(staging)
     return Submission(out.path, benchmark, len(members), digest)

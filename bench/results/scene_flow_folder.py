@@ -6,9 +6,10 @@
 ```
 OUT/devkit/stats_<benchmark>.txt            the devkit's files, byte-identical
 OUT/devkit/errors_<benchmark>/<id>_10.txt   ... for every frame (the devkit writes the first 20)
-OUT/metrics.json                            figures (percent), counts, per-frame counts, protocol, provenance
-OUT/per_frame.csv                           one row per frame: every count and rate
-OUT/table.md, OUT/table.tex                 the KITTI-style summary
+OUT/metrics.json                            figures (percent; Fl-epe in px), counts, per-frame counts and EPE
+                                            sums, warnings, protocol, provenance
+OUT/per_frame.csv                           one row per frame: readable figures first, then every count
+OUT/table.md, OUT/table.tex                 the KITTI-style summary (table.md: warnings, the 5 worst frames)
 OUT/inputs.sha256                           sha256 of every input file (``sha256sum -c`` format)
 OUT/error_maps/                             with --error-maps: error and colour images
 OUT/.monosf-output.json                     the marker of monosf.bench.results.output_paths: who wrote the folder, its files
@@ -30,7 +31,8 @@ from monosf.bench.results.output_paths import OutputClaim, check_cache_dir, clai
 from monosf.bench.results.provenance import digest_of_hashes, environment
 from monosf.metrics.errors import InputError
 from monosf.metrics.io.kitti_layout import GroundTruthFolder, PredictionSource, open_ground_truth
-from monosf.metrics.kitti import devkit_files, scene_flow
+from monosf.metrics.kitti import devkit_files, scene_flow, selfmonosf_protocol
+from monosf.metrics.kitti.epe import EPE_FIELDS
 from monosf.metrics.kitti_folder import PROTOCOL_CARDS, FolderScore, score_folder
 from monosf.reports.tables import kitti_summary
 
@@ -44,8 +46,25 @@ LEGACY_LAYOUT = legacy_layout(
 
 
 def result_document(score: FolderScore, sources: dict[str, str]) -> dict:
-    """The metrics.json content (deterministic for the same inputs: no clock, no host-specific order)."""
-    fields = list(scene_flow.COUNT_FIELDS) if score.protocol == "devkit" else ["outliers", "gt_pixels"]
+    """The metrics.json content (deterministic for the same inputs: no clock, no host-specific order).
+
+    ``frame_epe`` holds each frame's ``[epe_sum, gt_pixels]`` (``epe_fields``) per EPE metric, the sums as
+    exact floats, so merges and bootstraps reproduce ``Fl-epe``; ``warnings`` lists
+    :meth:`FolderScore.warnings`.
+    """
+    if score.protocol == "devkit":
+        fields = list(scene_flow.COUNT_FIELDS)
+    else:
+        width = next(iter(score.counts.values())).shape[1] if score.counts else 3
+        fields = list(selfmonosf_protocol.COUNT_FIELDS[:width])
+    epe_document = {}
+    if score.epe:
+        epe_document = {
+            "epe_fields": list(EPE_FIELDS),
+            "frame_epe": {
+                name: [[float(s), int(p)] for s, p in per_frame] for name, per_frame in score.epe.items()
+            },
+        }
     return {
         "schema": SCHEMA,
         "kind": "kitti-scene-flow",
@@ -56,6 +75,8 @@ def result_document(score: FolderScore, sources: dict[str, str]) -> dict:
         "count_fields": fields,
         "counts": {name: [int(v) for v in c.sum(axis=0)] for name, c in score.counts.items()},
         "frame_counts": {name: c.astype(int).tolist() for name, c in score.counts.items()},
+        **epe_document,
+        "warnings": score.warnings(),
         "provenance": {
             "sources": sources,
             "inputs_sha256": digest_of_hashes(score.input_hashes),
@@ -84,12 +105,33 @@ def write_score(staging: Path, score: FolderScore, sources: dict[str, str]) -> d
         writer.writeheader()
         writer.writerows(rows)
     caption = f"KITTI 2015 scene flow, protocol {score.protocol}, {len(score.frame_ids)} frames"
-    (staging / "table.md").write_text(kitti_summary.to_markdown(document["metrics"], score.protocol, caption))
+    markdown = kitti_summary.to_markdown(
+        document["metrics"], score.protocol, caption, document["warnings"], _worst_frames(staging, score)
+    )
+    (staging / "table.md").write_text(markdown)
     (staging / "table.tex").write_text(kitti_summary.to_latex(document["metrics"], score.protocol, caption))
     (staging / "inputs.sha256").write_text(
         "".join(f"{h}  {n}\n" for n, h in sorted(score.input_hashes.items()))
     )
     return document
+
+
+ERROR_MAP_FOLDERS = ("disp_0", "disp_1", "flow")  # error_maps/errors_<folder>/<id>_10.png
+WORST_FRAMES = 5
+
+
+def _worst_frames(folder: Path, score: FolderScore):
+    """The worst frames for table.md, each with the error images ``folder`` holds for it (relative links)."""
+    metric, frames = score.worst_frames(WORST_FRAMES)
+    listed = []
+    for frame_id, rate in frames:
+        maps = [
+            (name, f"error_maps/errors_{name}/{frame_id}_10.png")
+            for name in ERROR_MAP_FOLDERS
+            if (folder / "error_maps" / f"errors_{name}" / f"{frame_id}_10.png").is_file()
+        ]
+        listed.append((frame_id, rate, maps))
+    return metric, listed
 
 
 def load_result(out_dir: str | Path) -> tuple[FolderScore, dict]:
@@ -110,12 +152,17 @@ def load_result(out_dir: str | Path) -> tuple[FolderScore, dict]:
             for line in sums.read_text().splitlines():
                 digest, name = line.split("  ", 1)
                 hashes[name] = digest
+        per_frame_epe = {
+            name: np.array(rows, dtype=np.float64).reshape(-1, 2)
+            for name, rows in document.get("frame_epe", {}).items()
+        }
         score = FolderScore(
             document["protocol"]["name"],
             list(document["frames"]),
             counts,
             bool(document["has_obj_map"]),
             hashes,
+            per_frame_epe,
         )
     except (KeyError, TypeError, ValueError) as error:
         raise InputError(f"{path}: malformed result ({error})") from None

@@ -10,6 +10,10 @@ Benchmarks (devkit names): ``disp_{noc,occ}_0`` (D1: ``disp_0`` vs ``disp_*_0``)
 (D2: ``disp_1`` vs ``disp_*_1``), ``flow_{noc,occ}`` (Fl), ``scene_flow_{noc,occ}`` (SF: a pixel counts
 where all three GT maps are valid and is an outlier if any of D1, D2, Fl is; its "est" subset and
 density follow ``disp_0``'s validity). A benchmark runs only when its prediction folders exist.
+
+With a flow prediction, each frame also gets its end-point errors ``[epe_sum, gt_pixels]``
+(:mod:`monosf.metrics.kitti.epe`) over the occ (``Fl-epe``) and noc (``Fl-epe-noc``) flow GT pixels, of the
+prediction the devkit scores: hole-filled by ``interpolateBackground``, still-invalid pixels read as (0, 0).
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from monosf.metrics.kitti.epe import end_point_errors, frame_epe
 from monosf.metrics.kitti.frame_data import FrameGroundTruth, FramePrediction, PredictionMap
 from monosf.metrics.kitti.interpolation import BackgroundFill
 from monosf.metrics.kitti.outliers import disparity_outliers, flow_outliers
@@ -100,12 +105,24 @@ def _estimates_at(pred: PredictionMap, fill: BackgroundFill, index: np.ndarray):
     return filled, est
 
 
+EPE_METRICS = {"occ": "Fl-epe", "noc": "Fl-epe-noc"}
+
+
 def score_frame(gt: FrameGroundTruth, pred: FramePrediction) -> dict[str, np.ndarray]:
     """The 12 integer counts of every benchmark the prediction allows, for one frame."""
+    return score_frame_with_epe(gt, pred)[0]
+
+
+def score_frame_with_epe(
+    gt: FrameGroundTruth, pred: FramePrediction
+) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """(the counts of :func:`score_frame`, ``{"Fl-epe": [epe_sum, gt_pixels], "Fl-epe-noc": ...}`` when
+    there is a flow prediction) for one frame."""
     present = [f for f in ("disp_0", "disp_1", "flow") if getattr(pred, f) is not None]
     wanted = benchmarks_for(present)
     plan = plan_of(gt)
     per_map: dict[tuple[str, str], tuple[np.ndarray, np.ndarray]] = {}  # (outlier, est) per GT pixel
+    epe: dict[str, np.ndarray] = {}
     for metric in ("D1", "D2", "Fl"):
         if not any(b.metric == metric for b in wanted):
             continue
@@ -117,15 +134,21 @@ def score_frame(gt: FrameGroundTruth, pred: FramePrediction) -> dict[str, np.nda
         per_map[metric, "occ"] = (outliers(occ.values, filled_occ), est_occ)
         noc = gt.maps[_GT_OF[metric].format("noc")]
         positions = plan.maps[metric, "noc"].in_occ
+        same = positions is not None and plan.maps[metric, "noc"].same_as_occ
         if positions is None:  # noc pixels outside the occ map: score them on their own
-            filled, est = _estimates_at(prediction, fill, noc.index)
-            per_map[metric, "noc"] = (outliers(noc.values, filled), est)
-        elif plan.maps[
-            metric, "noc"
-        ].same_as_occ:  # the usual KITTI case: a noc pixel's status is its occ pixel's
+            filled_noc, est = _estimates_at(prediction, fill, noc.index)
+            per_map[metric, "noc"] = (outliers(noc.values, filled_noc), est)
+        elif same:  # the usual KITTI case: a noc pixel's status is its occ pixel's
+            filled_noc = filled_occ[positions]
             per_map[metric, "noc"] = (per_map[metric, "occ"][0][positions], est_occ[positions])
         else:
-            per_map[metric, "noc"] = (outliers(noc.values, filled_occ[positions]), est_occ[positions])
+            filled_noc = filled_occ[positions]
+            per_map[metric, "noc"] = (outliers(noc.values, filled_noc), est_occ[positions])
+        if prediction.is_flow:
+            errors_occ = end_point_errors(occ.values, filled_occ)
+            epe[EPE_METRICS["occ"]] = frame_epe(errors_occ)
+            errors_noc = errors_occ[positions] if same else end_point_errors(noc.values, filled_noc)
+            epe[EPE_METRICS["noc"]] = frame_epe(errors_noc)
     counts: dict[str, np.ndarray] = {}
     for bench in wanted:
         if bench.metric == "SF":
@@ -133,7 +156,7 @@ def score_frame(gt: FrameGroundTruth, pred: FramePrediction) -> dict[str, np.nda
         else:
             outlier, est = per_map[bench.metric, bench.gt]
             counts[bench.name] = count_outliers(outlier, plan.maps[bench.metric, bench.gt].foreground, est)
-    return counts
+    return counts, epe
 
 
 def _scene_flow_counts(plan: ScoringPlan, per_map, gt_kind: str) -> np.ndarray:

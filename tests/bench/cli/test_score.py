@@ -156,7 +156,7 @@ def test_selfmonosf_protocol_divides_by_the_papers_constants(example):
         outliers = (err > 3) & (err / d_gt[v_gt] > np.float32(0.05))
         per_image.append(outliers.sum() / 91875.68)
     assert document["metrics"]["D1-all"] == pytest.approx(100 * np.mean(per_image), rel=1e-12)
-    assert set(document["metrics"]) == {"D1-all", "D2-all", "Fl-all", "SF-all"}
+    assert set(document["metrics"]) == {"D1-all", "D2-all", "Fl-all", "SF-all", "Fl-epe"}
     assert not (tmp / "out" / "devkit").exists()
 
 

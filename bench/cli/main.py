@@ -1,6 +1,7 @@
 """The ``monosf`` command line: discovers the sub-commands in :mod:`monosf.bench.cli.commands` and runs one.
 
-Every :class:`~monosf.metrics.errors.InputError` becomes one line on stderr and exit code 2.
+Every :class:`~monosf.metrics.errors.InputError` becomes one line on stderr and exit code 2; every
+warning is one ``warning:`` line (:mod:`monosf.metrics.notices`).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import sys
 from monosf.bench import __version__
 from monosf.bench.cli import commands
 from monosf.bench.cli.options import OneLineParser
+from monosf.metrics import notices
 from monosf.metrics.errors import InputError
 
 
@@ -41,7 +43,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(args._run(args) or 0)
+        with notices.one_line_python_warnings():
+            return int(args._run(args) or 0)
     except InputError as error:
         print(f"monosf {args.command}: error: {error}", file=sys.stderr)
         return 2

@@ -50,6 +50,7 @@ def parse_tolerances(items: list[str]) -> dict[str, float]:
 
 def run(args) -> int:
     from monosf.bench.gate.regression import compare_metrics, diff_table, load_metrics
+    from monosf.metrics import notices
     from monosf.metrics.errors import InputError
 
     result = load_metrics(args.result)
@@ -70,7 +71,7 @@ def run(args) -> int:
         and baseline.get("frames") is not None
         and result["frames"] != baseline["frames"]
     ):
-        print(f"warning: {args.result} and {args.baseline} cover different frames", flush=True)
+        notices.warn(f"{args.result} and {args.baseline} cover different frames")
     report = compare_metrics(
         result["metrics"],
         baseline["metrics"],

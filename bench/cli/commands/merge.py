@@ -16,8 +16,11 @@ def add_arguments(parser) -> None:
 
 def run(args) -> int:
     from monosf.bench.results.scene_flow_folder import merge_result_folders
+    from monosf.metrics import notices
 
-    _, summary = merge_result_folders(args.results, args.out)
+    document, summary = merge_result_folders(args.results, args.out)
+    for text in document.get("warnings", []):
+        notices.warn(text)
     if not args.quiet:
         print(summary, end="")
     return 0

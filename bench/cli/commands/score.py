@@ -46,6 +46,7 @@ def _safe_to_fork(args) -> bool:
 def run(args) -> int:
     from monosf.bench.progress import ProgressBar
     from monosf.bench.results.scene_flow_folder import score_to_folder
+    from monosf.metrics import notices
     from monosf.metrics.frame_selection import parse_frame_spec
     from monosf.metrics.io.kitti_layout import PredictionSource, open_ground_truth
     from monosf.reports.tables import kitti_summary
@@ -60,6 +61,8 @@ def run(args) -> int:
         note=lambda text: print(f"note: {text}", file=sys.stderr), fork_workers=_safe_to_fork(args),
     )  # fmt: skip
     bar.close()
+    for text in document["warnings"]:
+        notices.warn(text)
     if not args.quiet:
         print(kitti_summary.to_text(document["metrics"], args.protocol), end="")
         print(f"results in {args.out}", file=sys.stderr)

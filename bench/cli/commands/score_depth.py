@@ -61,12 +61,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from monosf.bench.results.depth_folder import score_depth_folder
+    from monosf.metrics import notices
 
-    _, markdown = score_depth_folder(
+    document, markdown = score_depth_folder(
         args.gt, args.pred, args.out, args.protocol, split=args.split, calib=args.calib,
         pred_format=args.pred_format, crop=args.crop, min_depth=args.min_depth, max_depth=args.max_depth,
         median_scaling=args.median_scaling, scale=args.scale, baseline=args.baseline,
         gt_depth_axis=args.gt_depth_axis, gt_disparity=args.gt_disparity, label=args.label,
     )  # fmt: skip
     print(markdown, end="")
+    for text in document["warnings"]:
+        notices.warn(text)
     return 0

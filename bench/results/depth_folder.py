@@ -1,9 +1,10 @@
 """The depth commands' outputs: a scored depth result folder, and a GT depth file from velodyne scans.
 
 ```
-OUT/metrics.json     depth errors (means over images), protocol card, frames, scale ratios, provenance
-OUT/per_frame.csv    one row per image: pixels, scale ratio, every error (repr: merges are exact)
-OUT/table.md, .tex   the monodepth2-style table
+OUT/metrics.json     depth errors (means over images), protocol card, frames, scale ratios, holes, warnings,
+                     provenance
+OUT/per_frame.csv    one row per image: pixels, scale ratio, every error (repr: merges are exact), holes
+OUT/table.md, .tex   the monodepth2-style table (table.md: warnings as a footnote)
 ```
 
 :func:`score_depth_folder` is ``monosf score-depth``, :func:`write_gt_depths` is ``monosf gt-depth``; the
@@ -68,13 +69,16 @@ def depth_protocol(
 
 
 def per_frame_csv(result: DepthResult) -> str:
-    """``per_frame.csv``: frame, pixels, scale ratio and every error of each image (``repr``: exact)."""
-    lines = [",".join(("frame", "pixels", "scale_ratio") + METRIC_NAMES)]
+    """``per_frame.csv``: frame, pixels, scale ratio, every error of each image (``repr``: exact), and its
+    holes (evaluated pixels without a positive predicted disparity)."""
+    lines = [",".join(("frame", "pixels", "scale_ratio", *METRIC_NAMES, "holes"))]
     for score in result.frames:
         ratio = "" if score.scale_ratio is None else repr(score.scale_ratio)
         lines.append(
             ",".join(
-                [score.frame_id, str(score.pixels), ratio] + [repr(score.errors[m]) for m in METRIC_NAMES]
+                [score.frame_id, str(score.pixels), ratio]
+                + [repr(score.errors[m]) for m in METRIC_NAMES]
+                + [str(score.holes)]
             )
         )
     return "\n".join(lines) + "\n"
@@ -190,6 +194,8 @@ def score_depth_folder(
         "frames": [s.frame_id for s in result.frames],
         "pixels": int(sum(s.pixels for s in result.frames)),
         "scale_ratios": result.scale_ratios(),
+        "holes": int(sum(s.holes for s in result.frames)),
+        "warnings": result.warnings(),
         "provenance": {
             "gt": {
                 "path": str(Path(gt).resolve()),

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from monosf.bench.results.output_paths import OutputClaim, legacy_layout
 from monosf.metrics.depth.protocols import METRIC_NAMES, mean_errors
-from monosf.metrics.depth.scoring import scale_ratio_summary
+from monosf.metrics.depth.scoring import hole_warning, scale_ratio_summary
 from monosf.metrics.errors import InputError
 
 SCHEMA = "monosf-bench/depth/1"
@@ -55,19 +55,33 @@ def merge_depth_results(result_dirs: list[Path]) -> tuple[dict, list[dict]]:
     ratios = [float(row["scale_ratio"]) for row in rows if row["scale_ratio"]]
     provenance = dict(first.get("provenance", {}))
     provenance["merged_from"] = [str(Path(p).resolve()) for p in result_dirs]
+    pixels = sum(int(row["pixels"]) for row in rows)
     document = {
         **first,
         "metrics": mean_errors(per_image),
         "frames": [row["frame"] for row in rows],
-        "pixels": sum(int(row["pixels"]) for row in rows),
+        "pixels": pixels,
         "scale_ratios": scale_ratio_summary(ratios),
         "provenance": provenance,
     }
+    if all(
+        row.get("holes") not in (None, "") for row in rows
+    ):  # shards written before holes were counted lack them
+        holes = sum(int(row["holes"]) for row in rows)
+        document["holes"] = holes
+        card = first.get("protocol", {})
+        warning = hole_warning(card.get("name", "?"), float(card.get("max_depth", 80.0)), holes, pixels)
+        document["warnings"] = [warning] if warning else []
+    else:
+        for key in ("holes", "warnings"):
+            document.pop(key, None)
     return document, rows
 
 
 def per_frame_text(rows: list[dict]) -> str:
     header = ["frame", "pixels", "scale_ratio", *METRIC_NAMES]
+    if rows and all(row.get("holes") not in (None, "") for row in rows):
+        header.append("holes")
     return "\n".join([",".join(header)] + [",".join(row[c] for c in header) for row in rows]) + "\n"
 
 

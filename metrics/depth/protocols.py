@@ -8,7 +8,11 @@ Per image, over the N evaluated pixels (gt, pred in metres, after masking, scali
     rmse_log = sqrt(mean((log gt − log pred)²))
     a_i      = mean(max(gt / pred, pred / gt) < 1.25^i),   i = 1, 2, 3
 
-The reported value of each metric is the mean over images of the per-image values. Arithmetic is float64.
+The reported value of each metric is the mean over images of the per-image values. Arithmetic is float64,
+except that a protocol whose official code decides the δ thresholds in float32 (``thresholds =
+"float32-torch"``: Self-Mono-SF's ``compute_errors`` in torch) decides them as that code does, on the float32
+depths it computes (:func:`torch_float32_depths`); exact ties (ratios of KITTI's 1/256-px disparities) fall
+the same way. The other errors stay float64: they agree with the official float32 values to ~1e-7.
 
 A protocol (:class:`DepthProtocol`) fixes every choice that changes these numbers: where the GT comes from,
 which GT pixels count, the crop, the depth range, median or fixed scaling, how a prediction at another
@@ -40,6 +44,7 @@ RESIZES = ("cv2-linear", "align-corners")
 GT_MASKS = ("range", "positive")
 GT_SOURCES = ("velodyne", "kitti-2015-disparity")
 PREDICTION_KINDS = ("depth", "disparity")
+THRESHOLDS = ("float64", "float32-torch")
 
 
 def depth_errors(gt: np.ndarray, pred: np.ndarray) -> dict[str, float]:
@@ -54,7 +59,6 @@ def depth_errors(gt: np.ndarray, pred: np.ndarray) -> dict[str, float]:
         raise InputError("depth errors: no pixels to evaluate")
     if not (np.all(gt > 0) and np.all(pred > 0) and np.all(np.isfinite(gt)) and np.all(np.isfinite(pred))):
         raise InputError("depth errors: depths must be finite and positive")
-    ratio = np.maximum(gt / pred, pred / gt)
     diff = gt - pred
     squared = diff * diff
     return {
@@ -62,10 +66,57 @@ def depth_errors(gt: np.ndarray, pred: np.ndarray) -> dict[str, float]:
         "sq_rel": float(np.mean(squared / gt)),
         "rmse": float(np.sqrt(np.mean(squared))),
         "rmse_log": float(np.sqrt(np.mean((np.log(gt) - np.log(pred)) ** 2))),
-        "a1": float(np.mean(ratio < 1.25)),
-        "a2": float(np.mean(ratio < 1.25**2)),
-        "a3": float(np.mean(ratio < 1.25**3)),
+        **threshold_accuracies(gt, pred),
     }
+
+
+def threshold_accuracies(gt: np.ndarray, pred: np.ndarray) -> dict[str, float]:
+    """``a_i = mean(max(gt / pred, pred / gt) < 1.25^i)``, decided in the arrays' float type (float32 arrays:
+    float32 ratios against float32 thresholds, as torch compares a float32 tensor with a Python float)."""
+    ratio = np.maximum(gt / pred, pred / gt)
+    return {f"a{i}": float(np.mean(ratio < ratio.dtype.type(1.25**i))) for i in (1, 2, 3)}
+
+
+def torch_float32_depths(
+    gt: np.ndarray,
+    pred: np.ndarray,
+    protocol: DepthProtocol,
+    fx: float | None,
+    pred_from_disparity: bool,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The float32 (gt, pred) depths Self-Mono-SF's evaluation compares, from this suite's float64 ones.
+
+    The official code computes ``depth = k * 0.54 / disp`` in float32 (``_disp2depth_kitti_K``: k = float32
+    fx, ``k * 0.54`` rounded first; a zero disparity divides by 1) and clamps in float32. A float64 depth
+    ``fx * baseline / d`` of this suite gives its disparity back exactly (``float32(fx * baseline / depth)``
+    for a float32 ``d``; infinite depth = disparity 0), so that chain is replayed for the KITTI 2015 GT and for
+    a disparity prediction that was not rescaled. Anything else (velodyne GT, depth predictions, median
+    or fixed scaling) is rounded to float32 as it is.
+
+    Args:
+        gt: GT depths (float64) at the evaluated pixels.
+        pred: predicted depths (float64) before scaling and clamping when ``pred_from_disparity``, else
+            after both.
+        fx: the frame's focal length (None: no chain for the GT).
+        pred_from_disparity: ``pred`` is ``fx * baseline / disparity`` and is neither scaled nor clamped.
+    """
+    k = np.float32(np.float32(fx if fx is not None else 0.0) * np.float32(protocol.baseline))
+    numerator = (fx or 0.0) * protocol.baseline
+
+    def from_disparity(depth: np.ndarray) -> np.ndarray:
+        with np.errstate(divide="ignore"):
+            disparity = np.where(np.isinf(depth), 0.0, numerator / depth).astype(np.float32)
+        return k / np.where(disparity > 0, disparity, np.float32(1.0))
+
+    if protocol.gt_source == "kitti-2015-disparity" and fx is not None:
+        gt32 = from_disparity(gt)
+    else:
+        gt32 = gt.astype(np.float32)
+    if pred_from_disparity and fx is not None:
+        pred32 = np.clip(from_disparity(pred), np.float32(protocol.min_depth), np.float32(protocol.max_depth))
+    else:
+        pred32 = pred.astype(np.float32)
+    return gt32, pred32
 
 
 def mean_errors(per_image: Sequence[dict[str, float]]) -> dict[str, float]:
@@ -130,6 +181,7 @@ class DepthProtocol:
     resize: str  # cv2-linear | align-corners
     baseline: float  # metres, for disparity <-> depth
     focal: str  # where fx comes from
+    thresholds: str = "float64"  # float64 | float32-torch: the arithmetic deciding the δ thresholds
     modified: tuple[str, ...] = ()  # parameters changed from the named protocol
 
     def __post_init__(self) -> None:
@@ -139,6 +191,7 @@ class DepthProtocol:
             (self.gt_mask in GT_MASKS, f"gt_mask {self.gt_mask!r}: choose from {', '.join(GT_MASKS)}"),
             (self.crop in CROPS, f"crop {self.crop!r}: choose from {', '.join(CROPS)}"),
             (self.resize in RESIZES, f"resize {self.resize!r}: choose from {', '.join(RESIZES)}"),
+            (self.thresholds in THRESHOLDS, f"thresholds {self.thresholds!r}: choose from {', '.join(THRESHOLDS)}"),
             (0 < self.min_depth < self.max_depth, f"depth range: need 0 < min_depth ({self.min_depth}) < max_depth ({self.max_depth})"),
             (np.isfinite(self.max_depth), f"max_depth {self.max_depth} must be finite"),
             (self.scale > 0 and np.isfinite(self.scale), f"scale {self.scale} must be a positive number"),
@@ -225,6 +278,7 @@ EIGEN_SELFMONOSF = DepthProtocol(
     resize="align-corners",
     baseline=0.54,
     focal="P_rect_02[0,0] of the date's calib_cam_to_cam (disparity predictions only)",
+    thresholds="float32-torch",
 )
 
 KITTI_2015 = DepthProtocol(
@@ -246,6 +300,7 @@ KITTI_2015 = DepthProtocol(
     resize="align-corners",
     baseline=0.54,
     focal="P_rect_02[0,0] of calib_cam_to_cam/<id>.txt",
+    thresholds="float32-torch",
 )
 
 PROTOCOLS: dict[str, DepthProtocol] = {p.name: p for p in (EIGEN, EIGEN_SELFMONOSF, KITTI_2015)}
@@ -274,12 +329,15 @@ class DepthPrediction:
 
 @dataclass(frozen=True)
 class FrameScore:
-    """The errors of one frame, with the number of pixels evaluated and the median-scaling ratio used."""
+    """The errors of one frame, with the number of pixels evaluated, the median-scaling ratio used, and
+    ``holes``: evaluated pixels where a disparity prediction has no positive value (read as infinitely far,
+    then clamped to ``max_depth``)."""
 
     frame_id: str
     errors: dict[str, float]
     pixels: int
     scale_ratio: float | None
+    holes: int = 0
 
 
 def _gt_mask(gt: np.ndarray, protocol: DepthProtocol) -> tuple[np.ndarray, tuple[int, int, int, int]]:
@@ -366,6 +424,7 @@ def score_frame(
         pred = prediction_depth_at(prediction, gt.shape, rows, cols, protocol, fx, name)
     if gt_values.size == 0:
         raise InputError(f"{name}: no GT pixels left after the {protocol.name} mask and crop")
+    unscaled = pred
     pred = pred * protocol.scale
     ratio = None
     if protocol.median_scaling:
@@ -374,4 +433,13 @@ def score_frame(
             raise InputError(f"{name}: median scaling ratio {ratio} is not a positive number")
         pred = pred * ratio
     pred = np.clip(pred, protocol.min_depth, protocol.max_depth)
-    return FrameScore(frame_id, depth_errors(gt_values, pred), int(gt_values.size), ratio)
+    errors = depth_errors(gt_values, pred)
+    if protocol.thresholds == "float32-torch":
+        chain = prediction.kind == "disparity" and protocol.scale == 1 and not protocol.median_scaling
+        errors.update(
+            threshold_accuracies(
+                *torch_float32_depths(gt_values, unscaled if chain else pred, protocol, fx, chain)
+            )
+        )
+    holes = int(np.count_nonzero(np.isinf(unscaled)))
+    return FrameScore(frame_id, errors, int(gt_values.size), ratio, holes)

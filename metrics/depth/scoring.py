@@ -24,6 +24,32 @@ class DepthResult:
         """Median and standard deviation of the median-scaling ratios (monodepth2 prints both), if used."""
         return scale_ratio_summary([f.scale_ratio for f in self.frames if f.scale_ratio is not None])
 
+    def warnings(self) -> list[str]:
+        """One line per reason a figure looks wrong for a known reason (no prefix): :func:`hole_warning`."""
+        warning = hole_warning(
+            self.protocol.name,
+            self.protocol.max_depth,
+            sum(f.holes for f in self.frames),
+            sum(f.pixels for f in self.frames),
+        )
+        return [warning] if warning else []
+
+
+def hole_warning(protocol: str, max_depth: float, holes: int, pixels: int) -> str | None:
+    """The warning for a prediction without a positive disparity at ``holes`` of the ``pixels`` evaluated
+    GT pixels (every protocol reads those as infinitely far), or None when it covers them all."""
+    if holes <= 0 or pixels <= 0:
+        return None
+    covered = 100.0 * (pixels - holes) / pixels
+    shown = f"{covered:.2f}"
+    if shown == "100.00":
+        shown = f"{covered:.6f}".rstrip("0")
+    return (
+        f"the predictions have a positive disparity at {shown} % of the evaluated GT pixels; protocol "
+        f"{protocol} reads the holes as infinitely far (depth clamped to {max_depth:g} m), "
+        f"which distorts every error"
+    )
+
 
 def scale_ratio_summary(ratios: list[float]) -> dict[str, float] | None:
     """``{"median": median(r), "std": std(r / median(r))}`` of per-frame scaling ratios, or None without any."""
@@ -71,6 +97,8 @@ def score_depth_sets(
             if gt_id != frame_id:  # iter_depths must follow frame_ids
                 raise RuntimeError(f"GT stream out of order: {gt_id} for {frame_id}")
             prediction = next(loaded)
-            fx = gt.fx(frame_id) if prediction.kind == "disparity" else None
+            # fx: for disparity predictions, and for the KITTI 2015 GT's float32 replay (protocols.torch_float32_depths)
+            needs_fx = prediction.kind == "disparity" or protocol.gt_source == "kitti-2015-disparity"
+            fx = gt.fx(frame_id) if needs_fx else None
             scores.append(score_frame(depth, prediction, protocol, fx, frame_id))
     return DepthResult(protocol, scores, mean_errors([s.errors for s in scores]))

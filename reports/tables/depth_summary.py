@@ -22,12 +22,13 @@ def _caption(result: dict) -> str:
 
 
 def render_markdown(result: dict, label: str) -> str:
-    """One header row, one row for ``label``, and the protocol as a caption line."""
+    """One header row, one row for ``label``, the protocol as a caption line, then the result's warnings."""
     metrics = result["metrics"]
     header = "| Method | " + " | ".join(md for _, md, _ in COLUMNS) + " |"
     rule = "|---|" + "---:|" * len(COLUMNS)
     row = f"| {label} | " + " | ".join(f"{metrics[key]:.3f}" for key, _, _ in COLUMNS) + " |"
-    return "\n".join((header, rule, row, "", _caption(result))) + "\n"
+    warnings = [f"Warning: {text}  " for text in result.get("warnings", [])]
+    return "\n".join((header, rule, row, "", _caption(result), *([""] + warnings if warnings else []))) + "\n"
 
 
 def _latex_escape(text: str) -> str:

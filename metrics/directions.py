@@ -2,7 +2,7 @@
 
 * KITTI outlier rates ``D1|D2|Fl|SF`` - ``bg|fg|all`` [``-est``] [``-noc``], in percent: lower is better;
   ``<X>-density`` [``-noc``] (percent of GT pixels the prediction covers): higher is better.
-* ``Fl-epe`` (optical-flow end-point error, px) and ``runtime`` (s): lower is better.
+* ``Fl-epe`` [``-noc``] (optical-flow end-point error, px) and ``runtime`` (s): lower is better.
 * Depth (Eigen et al. 2014): ``abs_rel``, ``sq_rel``, ``rmse``, ``rmse_log``: lower is better;
   the threshold accuracies ``a1``, ``a2``, ``a3`` (fraction with max(d/gt, gt/d) < 1.25^k): higher is better.
 
@@ -21,6 +21,7 @@ _KITTI_OUTLIERS = re.compile(r"^(D1|D2|Fl|SF)-(bg|fg|all)(-est)?(-noc)?$")
 _KITTI_DENSITY = re.compile(r"^(D1|D2|Fl|SF)-density(-noc)?$")
 _FIXED = {
     "Fl-epe": LOWER,
+    "Fl-epe-noc": LOWER,
     "runtime": LOWER,
     "abs_rel": LOWER,
     "sq_rel": LOWER,

@@ -1,6 +1,7 @@
-"""``monosf check``: the CI regression gate. Exit 0 when no metric of RESULT is worse than the
+"""``monosf check``: the CI regression gate. Exit 0 when no checked metric of RESULT is worse than the
 baseline's by more than its tolerance, 1 when one is (a diff table says which), 2 on unreadable or
-incomparable input."""
+incomparable input. By default the headline metrics of the result's kind are checked
+(:func:`monosf.bench.gate.regression.select_metrics`)."""
 
 from __future__ import annotations
 
@@ -30,6 +31,16 @@ def add_arguments(parser) -> None:
         action="store_true",
         help="a metric the baseline has but the result lacks is not a failure",
     )
+    parser.add_argument(
+        "--metrics",
+        metavar="WHICH",
+        help="metrics to check: headline (default: scene flow D1-all, D2-all, Fl-all, SF-all, and Fl-epe "
+        "when both files have it; depth the seven errors), all, or a list such as D1-all,D1-bg,Fl-epe; "
+        "a metric given a --tolerance is checked too",
+    )
+    output = parser.add_mutually_exclusive_group()
+    output.add_argument("--verbose", action="store_true", help="list every metric, also those not checked")
+    output.add_argument("--quiet", action="store_true", help="print only the one-line verdict")
 
 
 def parse_tolerances(items: list[str]) -> dict[str, float]:
@@ -49,7 +60,15 @@ def parse_tolerances(items: list[str]) -> dict[str, float]:
 
 
 def run(args) -> int:
-    from monosf.bench.gate.regression import compare_metrics, diff_table, load_metrics
+    from monosf.bench.gate.regression import (
+        compare_metrics,
+        diff_table,
+        kind_of,
+        load_metrics,
+        parse_metric_choice,
+        select_metrics,
+        summary_line,
+    )
     from monosf.metrics import notices
     from monosf.metrics.errors import InputError
 
@@ -72,18 +91,20 @@ def run(args) -> int:
         and result["frames"] != baseline["frames"]
     ):
         notices.warn(f"{args.result} and {args.baseline} cover different frames")
+    tolerances = parse_tolerances(args.tolerance)
+    choice = parse_metric_choice(args.metrics)
+    kind = kind_of(result) or kind_of(baseline)
+    selected = select_metrics(result["metrics"], baseline["metrics"], choice, kind, also=tolerances)
     report = compare_metrics(
         result["metrics"],
         baseline["metrics"],
-        parse_tolerances(args.tolerance),
+        tolerances,
         default_tolerance=args.default_tolerance,
         allow_missing=args.allow_missing,
+        metrics=selected,
+        list_unchecked=args.verbose,
     )
-    print(diff_table(report), end="")
-    failures = report.failures
-    if failures:
-        names = ", ".join(c.metric for c in failures)
-        print(f"FAIL: {len(failures)} of {len(report.comparisons)} metric(s) worse than tolerated: {names}")
-        return 1
-    print(f"OK: {report.judged} metric(s) judged, none worse than tolerated")
-    return 0
+    if not args.quiet:
+        print(diff_table(report), end="")
+    print(summary_line(report, choice, len(set(result["metrics"]) | set(baseline["metrics"]))))
+    return 1 if report.failures else 0

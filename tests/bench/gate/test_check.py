@@ -167,4 +167,123 @@ def test_different_frames_warn_but_are_compared(scored, tmp_path, capsys):
     other = tmp_path / "other_frames.json"
     other.write_text(json.dumps(document))
     assert main(["check", str(other), "--baseline", str(scored["good"])]) == 0
-    assert "cover different frames" in capsys.readouterr().out
+    err = capsys.readouterr().err
+    assert err.startswith("warning: ") and "cover different frames" in err and len(err.splitlines()) == 1
+
+
+# --- which metrics are checked ---------------------------------------------------------------------
+
+
+def _with(document: dict, path, **better) -> str:
+    """``document`` with some metrics replaced, written to ``path``."""
+    changed = json.loads(json.dumps(document))
+    changed["metrics"].update(better)
+    path.write_text(json.dumps(changed))
+    return str(path)
+
+
+def test_default_checks_the_headline_metrics_only(scored, tmp_path, capsys):
+    result = json.loads(scored["bad"].read_text())
+    metrics = result["metrics"]
+    # A baseline better than the result only on a sub-metric: not a headline metric, so the build passes ...
+    sub = _with(result, tmp_path / "sub.json", **{"D1-bg-est-noc": metrics["D1-bg-est-noc"] - 1.0})
+    assert main(["check", str(scored["bad"]), "--baseline", sub]) == 0
+    out = capsys.readouterr().out
+    table = [line.split()[0] for line in out.splitlines()[1:-1]]
+    assert table == ["D1-all", "D2-all", "Fl-all", "SF-all", "Fl-epe"]  # the short table
+    assert out.splitlines()[-1].startswith("OK: 5 metric(s) judged (headline), none worse than tolerated;")
+    assert "other metric(s) not checked (--metrics all checks them)" in out
+    # ... unless every metric is checked,
+    assert main(["check", str(scored["bad"]), "--baseline", sub, "--metrics", "all"]) == 1
+    out = capsys.readouterr().out
+    assert out.splitlines()[-1] == f"FAIL: 1 of {len(metrics)} metric(s) worse than tolerated: D1-bg-est-noc"
+    # ... or it is named, or given a tolerance (a tolerance names a metric to check).
+    assert main(["check", str(scored["bad"]), "--baseline", sub, "--metrics", "D1-all,D1-bg-est-noc"]) == 1
+    assert "D1-bg-est-noc" in capsys.readouterr().out.splitlines()[-1]
+    assert main(["check", str(scored["bad"]), "--baseline", sub, "--tolerance", "D1-bg-est-noc=0.5"]) == 1
+    capsys.readouterr()
+    # A baseline better on a headline metric fails by default.
+    headline = _with(result, tmp_path / "headline.json", **{"D1-all": metrics["D1-all"] - 1.0})
+    assert main(["check", str(scored["bad"]), "--baseline", headline]) == 1
+    assert capsys.readouterr().out.splitlines()[-1] == "FAIL: 1 of 5 metric(s) worse than tolerated: D1-all"
+
+
+def test_fl_epe_is_checked_only_when_both_sides_have_it(scored, tmp_path, capsys):
+    result = json.loads(scored["bad"].read_text())
+    older = json.loads(json.dumps(result))
+    del older["metrics"]["Fl-epe"], older["metrics"]["Fl-epe-noc"]
+    (tmp_path / "older.json").write_text(json.dumps(older))
+    assert main(["check", str(scored["bad"]), "--baseline", str(tmp_path / "older.json")]) == 0
+    assert "OK: 4 metric(s) judged (headline)" in capsys.readouterr().out
+    worse = _with(result, tmp_path / "epe.json", **{"Fl-epe": result["metrics"]["Fl-epe"] - 0.5})
+    assert main(["check", str(scored["bad"]), "--baseline", worse]) == 1
+    assert capsys.readouterr().out.splitlines()[-1].endswith("worse than tolerated: Fl-epe")
+
+
+def test_verbose_lists_every_metric_and_quiet_only_the_verdict(scored, capsys):
+    args = ["check", str(scored["bad"]), "--baseline", str(scored["good"])]
+    assert main([*args, "--verbose"]) == 1
+    lines = capsys.readouterr().out.splitlines()
+    metrics = json.loads(scored["bad"].read_text())["metrics"]
+    assert len(lines) == 1 + len(metrics) + 1  # header, every metric, verdict
+    statuses = {line.split()[0]: line.split()[-1] for line in lines[1:-1]}
+    assert statuses["D1-all"] == "REGRESSED"
+    assert next(line for line in lines if line.startswith("D1-bg ")).endswith("not checked")
+    assert lines[-1] == "FAIL: 2 of 5 metric(s) worse than tolerated: D1-all, SF-all"
+    assert main([*args, "--quiet"]) == 1
+    assert capsys.readouterr().out == "FAIL: 2 of 5 metric(s) worse than tolerated: D1-all, SF-all\n"
+    assert main(["check", str(scored["good"]), "--baseline", str(scored["good"]), "--quiet"]) == 0
+    (line,) = capsys.readouterr().out.splitlines()
+    assert line.startswith("OK: 5 metric(s) judged (headline)")
+
+
+def test_a_metric_list_naming_no_metric_is_refused(scored, capsys):
+    good = str(scored["good"])
+    assert main(["check", good, "--baseline", good, "--metrics", "D1-all,D1-al"]) == 2
+    err = capsys.readouterr().err
+    assert "--metrics D1-al: no such metric" in err and "'D1-all'" in err and len(err.splitlines()) == 1
+    assert main(["check", good, "--baseline", good, "--metrics", ","]) == 2
+    assert "expected all, headline or METRIC" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_info:  # argparse: --verbose and --quiet exclude each other
+        main(["check", good, "--baseline", good, "--verbose", "--quiet"])
+    assert exit_info.value.code == 2
+    assert "not allowed with argument --verbose" in capsys.readouterr().err
+
+
+def test_depth_results_default_to_the_seven_errors(tmp_path, capsys):
+    errors = {
+        "abs_rel": 0.1,
+        "sq_rel": 0.8,
+        "rmse": 4.5,
+        "rmse_log": 0.18,
+        "a1": 0.88,
+        "a2": 0.96,
+        "a3": 0.98,
+    }
+    result = {"kind": "depth", "metrics": {**errors, "runtime": 0.5}}
+    baseline = {"kind": "depth", "metrics": {**errors, "runtime": 0.4}}  # slower now: not a headline metric
+    (tmp_path / "r.json").write_text(json.dumps(result))
+    (tmp_path / "b.json").write_text(json.dumps(baseline))
+    assert main(["check", str(tmp_path / "r.json"), "--baseline", str(tmp_path / "b.json")]) == 0
+    out = capsys.readouterr().out
+    assert [line.split()[0] for line in out.splitlines()[1:-1]] == list(errors)
+    assert (
+        main(["check", str(tmp_path / "r.json"), "--baseline", str(tmp_path / "b.json"), "--metrics", "all"])
+        == 1
+    )
+
+
+def test_fixture_follows_the_same_defaults(monosf_check, scored):
+    result = json.loads(scored["bad"].read_text())
+    sub = json.loads(json.dumps(result))
+    sub["metrics"]["D1-bg-est-noc"] -= 1.0
+    report = monosf_check(scored["bad"], sub)
+    assert report.passed and [c.metric for c in report.comparisons] == [
+        "D1-all", "D2-all", "Fl-all", "SF-all", "Fl-epe",
+    ]  # fmt: skip
+    with pytest.raises(pytest.fail.Exception, match="D1-bg-est-noc"):
+        monosf_check(scored["bad"], sub, metrics="all")
+    with pytest.raises(pytest.fail.Exception, match="D1-bg-est-noc"):
+        monosf_check(scored["bad"], sub, metrics=["D1-bg-est-noc"])
+    # bare metric dicts: the kind is read from the names
+    assert [c.metric for c in monosf_check(result["metrics"], result["metrics"]).comparisons][0] == "D1-all"

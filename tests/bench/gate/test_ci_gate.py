@@ -50,7 +50,18 @@ def test_sample_passes_the_gate_against_the_committed_baseline(sample, adapter, 
     printed = capsys.readouterr().out
     assert code == 0, printed
     committed = json.loads(_baseline(adapter).read_text())
-    assert f"OK: {len(committed['metrics'])} metric(s) judged" in printed
+    headline = [m for m in ("D1-all", "D2-all", "Fl-all", "SF-all", "Fl-epe") if m in committed["metrics"]]
+    assert f"OK: {len(headline)} metric(s) judged (headline)" in printed  # the default
+    every = [
+        "check",
+        str(scores[adapter] / "metrics.json"),
+        "--baseline",
+        str(_baseline(adapter)),
+        "--metrics",
+        "all",
+    ]
+    assert main(every) == 0
+    assert f"OK: {len(committed['metrics'])} metric(s) judged" in capsys.readouterr().out
     # Equal, not merely within tolerance: the sample and both baselines are deterministic.
     assert baseline_document(scores[adapter], adapter) == committed
 
@@ -58,9 +69,10 @@ def test_sample_passes_the_gate_against_the_committed_baseline(sample, adapter, 
 def test_committed_baselines_cover_scene_flow_and_flow_only():
     stereo = json.loads(_baseline("opencv-stereo").read_text())["metrics"]
     zero = json.loads(_baseline("zero-flow").read_text())["metrics"]
-    assert {"D1-all", "D2-all", "Fl-all", "SF-all"} <= set(stereo)
-    assert "Fl-all" in zero and "D1-all" not in zero
+    assert {"D1-all", "D2-all", "Fl-all", "SF-all", "Fl-epe"} <= set(stereo)
+    assert {"Fl-all", "Fl-epe"} <= set(zero) and "D1-all" not in zero
     assert stereo["Fl-all"] < zero["Fl-all"]  # DIS flow beats no motion on the moving scene
+    assert stereo["Fl-epe"] < zero["Fl-epe"]
 
 
 def test_a_worse_prediction_fails_the_gate_on_the_metrics_it_worsened(sample, worse_stereo, capsys):
